@@ -23,6 +23,7 @@ from ..physics.breakdown import SCALAR_OFFSET as _SCA
 from ..physics.breakdown import SIZE as N_BREAKDOWN
 from ..physics.breakdown import VECTOR_OFFSET as _VEC
 from ..physics.breakdown import VECTORS as BREAKDOWN_VECTORS
+from ..physics.breakdown import logged
 from .scene import ARROWS, FORCE_SCALE, LEVEL_FRAME, WORLD, WaterPatch, force_arrows, tf_layout
 
 ATMOSPHERE_PA = 101325.0  # Pa, standard atmosphere at the surface (ISA)
@@ -32,8 +33,8 @@ _DEG = 180.0 / math.pi
 _TR_ROT = struct.Struct("<BBBdBdBdBBBdBdBdBd")
 _NVEC = len(BREAKDOWN_VECTORS)
 assert [_VEC[k] for k in BREAKDOWN_VECTORS] == list(range(0, 3 * _NVEC, 3))  # vectors lead the breakdown
-_STATE_TAIL = [_SCA[k] for k in ("wet_fraction", "h_over_b_left", "h_over_b_right", "k_lift_left", "k_lift_right",
-                                 "k_drag_left", "k_drag_right", "surface_z")]
+_STATE_TAIL = [_SCA[k] for k in logged("state")]  # /state ends with these breakdown scalars (schemas.STATE_FIELDS)
+_FORCES_TAIL = [_SCA[k] for k in logged("forces")]  # and /forces with these
 
 
 def varint(n: int) -> bytes:
@@ -233,7 +234,7 @@ class SampleBatch:
         self._world_vec = vec
         forces = np.column_stack((
             T, np.concatenate((vec, np.linalg.norm(vec, axis=2)[:, :, None]), axis=2).reshape(n, -1),
-            B[:, _SCA["hinge_torque_left"]], B[:, _SCA["hinge_torque_right"]],
+            B[:, _FORCES_TAIL],
         ))
         S = self.s[:n]
         depth = -S[:, self.pressure_adr]

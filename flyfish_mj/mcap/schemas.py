@@ -13,7 +13,13 @@ from typing import Any
 
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
-from ..physics.breakdown import MOMENTS, VECTORS
+from ..physics.breakdown import DESCRIPTIONS, MOMENTS, UNITS, VECTORS, logged
+
+
+def _unit(name: str) -> str:
+    """Returns ", <unit>" of a breakdown scalar ("" for a dimensionless one)."""
+    return f", {UNITS[name]}" if name in UNITS else ""
+
 
 FORMAT = "flyfish_mj.mcap/2"  # bumped when a channel's meaning changes (2: /scene meshes are GLB, /tf has flyfish_level)
 
@@ -47,12 +53,8 @@ STATE_FIELDS: tuple[tuple[str, str], ...] = (
     ("throttle", "propeller throttle 0..1"),
     ("phase", "controller phase (string)"),
     ("phase_code", "controller phase code: " + ", ".join(f"{k}={v}" for k, v in PHASE_CODES.items()) + ", other=-1"),
-    ("wet_fraction", "wetted fraction of the hull 0..1"),
-    ("h_over_b_left", "left wing height over span h/b"), ("h_over_b_right", "right wing h/b"),
-    ("k_lift_left", "left wing ground-effect lift factor"), ("k_lift_right", "right wing lift factor"),
-    ("k_drag_left", "left wing ground-effect induced-drag factor"), ("k_drag_right", "right wing induced-drag factor"),
-    ("surface_z", "height of the water surface under the root-body origin (waves), m; 0 in still water"),
-)
+    # then the breakdown's scalars logged on /state (physics/layout.py declares them: log="state")
+) + tuple((name, f"{DESCRIPTIONS[name]}{_unit(name)}") for name in logged("state"))
 STRING_FIELDS = frozenset({"phase"})
 INT_FIELDS = frozenset({"phase_code"})
 
@@ -65,8 +67,7 @@ def forces_fields() -> tuple[tuple[str, str], ...]:
         for axis in ("x", "y", "z"):
             out.append((f"{name}_{axis}", f"{name} world {axis}, {unit}"))
         out.append((f"{name}_mag", f"|{name}|, {unit}"))
-    out += [("hinge_torque_left", "left wing hinge torque (+ opens), N m"),
-            ("hinge_torque_right", "right wing hinge torque (+ opens), N m")]
+    out += [(name, f"{DESCRIPTIONS[name]}{_unit(name)}") for name in logged("forces")]
     return tuple(out)
 
 

@@ -27,13 +27,14 @@ from .layout import (C_AM_R, C_AM_X, C_AM_Y, C_AM_Z, C_FIN_OFF, C_HULL_H, C_HULL
                      C_N_STRIPS, C_RHO_WATER, C_STRIP_OFF, C_WAGNER_N, C_WAGNER_OFF,
                      C_WAGNER_STEP, FN_AMC, FN_AMD, FN_AMS, FN_AVOL, FN_C, FN_COLS, N_FIXED_FINS, WING_GRID,
                      O_AM_F, O_AM_M, O_MA, O_SLAM_F, O_SLAM_M, O_SLAM_P, PT_A, PT_COLS, PT_ET, PT_ETA,
-                     PT_EX, PT_EY, ST_COLS, ST_G, ST_G2, ST_V, ST_WY, ST_WZ, ST_X)
+                     PT_EX, PT_EY, ST_COLS, ST_G, ST_G2, ST_V, ST_WY, ST_WZ, ST_X, W_MA)
+from .layout import N_TRI  # noqa: F401  (a 6x6 lower triangle: 21 floats)
+from .scratch import at
 
 # Wagner phase ends when the wetted half-width reaches the section's half-width: for an
 # elliptic section at zeta_hat = 1 - 2/pi of its half-height (Wagner condition, exact).
 ZETA_DEEP = 3.0  # normalised penetration (section half-heights) where phi reaches 1, assumed:
 #                  the section's top is one half-height under, its free-surface image >= 3 radii away
-N_TRI = 21
 RAD_TO_DEG = 180.0 / math.pi  # the wing-fin grid has one row per degree
 
 
@@ -180,7 +181,7 @@ def added_mass_loads(C, W, pos, R, v_world, nu, wings, wing_rates, surface_z, O,
     O[O_MA:], the breakdown (added-mass and slam loads, peak Wagner pressure) into O.
 
     W: workspace: strip wet shares W[0:n], waterline parameters h W[n:2n] (from
-    buoyancy.hull_hydrostatics), then 42 floats of scratch. nu: (u, v, w, p, q, r) of the origin
+    buoyancy.hull_hydrostatics), M_A and its rate in W_MA, W_MA_RATE (layout.SCRATCH). nu: (u, v, w, p, q, r) of the origin
     relative to the water; v_world: the origin's world velocity. Waves (sw, fw >= 0: the sea at
     the strips and fins, loads.sample_sea): each part's immersion rate follows its local surface,
     and each part adds its added mass times the water's acceleration there (M_A a, Morison's
@@ -188,7 +189,7 @@ def added_mass_loads(C, W, pos, R, v_world, nu, wings, wing_rates, surface_z, O,
     """
     n = int(C[C_N_STRIPS])
     off = int(C[C_STRIP_OFF])
-    base_m = 2 * n
+    base_m = at(W_MA, n)  # M_A, then the rate of its growing part (W_MA_RATE = W_MA + N_TRI)
     for i in range(2 * N_TRI):
         W[base_m + i] = 0.0
     r20 = R[6]
@@ -281,7 +282,7 @@ def added_mass_loads(C, W, pos, R, v_world, nu, wings, wing_rates, surface_z, O,
             pk = 0.5 * rho * cdot * cdot
             if pk > p_peak:
                 p_peak = pk
-    # scratch: M_A at W[2n:2n+21], the rate of its growing part at W[2n+21:2n+42]
+    # scratch: M_A at W_MA, the rate of its growing part right after it (layout W_MA_RATE)
     add_hull_at(W, base_m, sa0, sa1, sa2, sb0, sb1, sb2, sr, sx, za)
     add_hull_at(W, base_m + N_TRI, ta0, ta1, ta2, tb0, tb1, tb2, tr, tx, za)
     # fixed fins: thin plates, wet fraction from the centre's depth over the real extent

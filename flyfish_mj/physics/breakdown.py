@@ -1,5 +1,6 @@
-"""The load breakdown: every load of one evaluation, named. It is the kernel's output array O
-(physics/layout.py O_*): the VECTORS in the BODY frame, 3 floats each (moments about the body
+"""The load breakdown: every load of one evaluation, named. It is the kernel's output array O,
+whose slots physics/layout.py declares (layout.OUT: index, size, unit, description and field
+names); the names, units, offsets and descriptions here are read from that declaration. The VECTORS in the BODY frame, 3 floats each (moments about the body
 origin); then the SCALARS; then world_R_body (9 floats, row-major), so the vectors can be turned
 into the world frame on demand; then the added-mass matrix the adaptor uses. In waves, buoyancy
 is the whole incident-wave pressure load on the wetted hull (hydrostatic and Froude-Krylov) and
@@ -13,34 +14,39 @@ from __future__ import annotations
 
 from . import layout as L
 
-VECTORS = (
-    "aero_lift", "aero_drag", "aero_moment", "buoyancy", "hydro_force", "hydro_moment",
-    "added_mass_force", "added_mass_moment", "slam_force", "slam_moment", "thrust",
-    "total_force", "total_moment",
-)
-SCALARS = (
-    "alpha", "beta", "airspeed", "water_speed", "wet_fraction", "submerged_volume",
-    "cob_x", "cob_y", "cob_z", "h_over_b_left", "h_over_b_right", "k_lift_left",
-    "k_lift_right", "k_drag_left", "k_drag_right", "wing_wet_left", "wing_wet_right",
-    "prop_immersion", "hinge_torque_left", "hinge_torque_right", "slam_pressure", "added_mass_heave",
-    "clearance", "hull_clearance", "surface_z", "port_pressure",
-)
-# N m about the body origin; the other vectors are N
-MOMENTS = frozenset({"aero_moment", "hydro_moment", "added_mass_moment", "slam_moment", "total_moment"})
-UNITS = {"alpha": "rad", "beta": "rad", "airspeed": "m/s", "water_speed": "m/s", "submerged_volume": "m^3",
-         "cob_x": "m", "cob_y": "m", "cob_z": "m", "hinge_torque_left": "N m", "hinge_torque_right": "N m",
-         "slam_pressure": "Pa", "added_mass_heave": "kg", "clearance": "m", "hull_clearance": "m",
-         "surface_z": "m", "port_pressure": "Pa"}  # the others are dimensionless
+_VECTOR_SLOTS = tuple(s for s in L.OUT if s.kind == "vector")
+_SCALAR_SLOTS = tuple(s for s in L.OUT if s.kind == "scalar")
 
-VECTOR_OFFSET = {name: 3 * i for i, name in enumerate(VECTORS)}  # first of 3 floats, body frame
-SCALARS_START = 3 * len(VECTORS)
-SCALAR_OFFSET = {name: SCALARS_START + i for i, name in enumerate(SCALARS)}
+VECTORS = tuple(s.fields[0] for s in _VECTOR_SLOTS)
+SCALARS = tuple(f for s in _SCALAR_SLOTS for f in s.fields)
+# N m about the body origin; the other vectors are N
+MOMENTS = frozenset(s.fields[0] for s in _VECTOR_SLOTS if s.unit == "N m")
+UNITS = {f: s.unit for s in _SCALAR_SLOTS for f in s.fields if s.unit != "-"}  # the others are dimensionless
+
+VECTOR_OFFSET = {s.fields[0]: s.index for s in _VECTOR_SLOTS}  # first of 3 floats, body frame
+SCALARS_START = _SCALAR_SLOTS[0].index
+SCALAR_OFFSET = {f: s.index + k for s in _SCALAR_SLOTS for k, f in enumerate(s.fields)}
 ROT = L.O_R  # world_R_body, 9 floats row-major
 SIZE = L.N_OUT
 
+
+def _describe(slot: L.Slot, k: int) -> str:
+    """Returns the description of float k of a scalar slot ({side}: left, right)."""
+    side = ("left", "right")[k] if slot.size == 2 else ""
+    return slot.doc.replace("{side}", side)
+
+
+DESCRIPTIONS = {f: _describe(s, k) for s in _SCALAR_SLOTS for k, f in enumerate(s.fields)}
+DESCRIPTIONS.update({s.fields[0]: s.doc for s in _VECTOR_SLOTS})
+
+
+def logged(channel: str) -> tuple[str, ...]:
+    """Returns the scalars the MCAP channel `channel` ("state", "forces") carries, in layout order."""
+    return tuple(f for s in _SCALAR_SLOTS if s.log == channel for f in s.fields)
+
+
 assert len(VECTORS) == L.N_VECTORS and len(SCALARS) == L.N_SCALARS and SCALARS_START + len(SCALARS) == ROT
-assert VECTOR_OFFSET["total_force"] == L.O_F and SCALAR_OFFSET["alpha"] == L.O_ALPHA
-assert SCALAR_OFFSET["hinge_torque_left"] == L.O_TAU and SCALAR_OFFSET["slam_pressure"] == L.O_SLAM_P
+assert list(VECTOR_OFFSET.values()) == list(range(0, 3 * len(VECTORS), 3))  # the vectors lead O
 
 # offsets the step loop and the logger read every tick (alpha in rad, airspeed m/s, the rest -)
 ALPHA = L.O_ALPHA

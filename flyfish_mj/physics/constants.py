@@ -51,6 +51,24 @@ def wave_block(C: list[float], params) -> None:
     C.extend(wv.table(comp, env.water_density, env.gravity, w.stretching))
 
 
+def hull_constants(C: list[float], strips: HullStrips, length: float, *, rho: float, crossflow_cd: float) -> None:
+    """Appends a hull's strip table (hull.hull_block) to C and writes the constants strip theory
+    derives from it: the crossflow drag terms C_CROSS_Y/Z and the strip added masses C_AM_Y/Z/R/X.
+    strips: the hull's strip table; length: the hull's length (m); rho: water density (kg/m^3);
+    crossflow_cd: the sway crossflow drag coefficient (params hydro.crossflow_cd). The one
+    builder for the robot (build_constants) and for other bodies (studies/bodies.py)."""
+    hull_block(C, strips, length)
+    big_w, big_h = strips.half_width_max, strips.half_height_max
+    C[L.C_CROSS_Y] = (crossflow_cd * big_h) ** 2
+    C[L.C_CROSS_Z] = (crossflow_cd * hydro.HEAVE_TO_SWAY_CROSSFLOW * big_w) ** 2
+    k1, _, _ = lamb_coefficients(length / (2.0 * math.sqrt(big_w * big_h)))
+    dx = strips.strip_length
+    C[L.C_AM_Y] = rho * math.pi * big_h * big_h * dx
+    C[L.C_AM_Z] = rho * math.pi * big_w * big_w * dx
+    C[L.C_AM_R] = rho * math.pi * (big_w * big_w - big_h * big_h) ** 2 * dx / 8.0
+    C[L.C_AM_X] = k1 * rho
+
+
 def build_constants(params, robot: RobotConstants, n_strips: int = N_STRIPS) -> list[float]:
     """Returns C (a list of floats, layout C_*) for a run's parameters and compiled model."""
     env, rb, ae, hy = params.environment, params.robot, params.aero, params.hydro
@@ -94,17 +112,7 @@ def build_constants(params, robot: RobotConstants, n_strips: int = N_STRIPS) -> 
         C[slot] = -1.0
     # ---- hull ----
     strips = make_hull_strips(n_strips)
-    hull_block(C, strips, geo.HULL_LENGTH)
-    big_w, big_h = strips.half_width_max, strips.half_height_max
-    cd_sway = hy.crossflow_cd
-    C[L.C_CROSS_Y] = (cd_sway * big_h) ** 2
-    C[L.C_CROSS_Z] = (cd_sway * hydro.HEAVE_TO_SWAY_CROSSFLOW * big_w) ** 2
-    k1, _, _ = lamb_coefficients(geo.HULL_LENGTH / (2.0 * math.sqrt(big_w * big_h)))
-    dx = strips.strip_length
-    C[L.C_AM_Y] = rho * math.pi * big_h * big_h * dx
-    C[L.C_AM_Z] = rho * math.pi * big_w * big_w * dx
-    C[L.C_AM_R] = rho * math.pi * (big_w * big_w - big_h * big_h) ** 2 * dx / 8.0
-    C[L.C_AM_X] = k1 * rho
+    hull_constants(C, strips, geo.HULL_LENGTH, rho=rho, crossflow_cd=hy.crossflow_cd)
     # ---- aerodynamic tables ----
     tab = aero_tables.load_aero_table(ae.table or None)
     C[L.C_AERO_OFF] = len(C)

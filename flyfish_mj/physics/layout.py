@@ -1,180 +1,251 @@
-"""Index layout of the per-step kernel's flat float arrays: constants C, state S, outputs O.
+"""Index layout of the per-step kernel's flat float arrays, declared once: the constants C, the
+state S, the outputs O (the load breakdown), the rows of C's tables and the scratch W.
 
-Every index is a module-level int, so numba-compiled code sees a constant. Tables of variable
-size (aerodynamic coefficients, hull strips, fin rows, Wagner's immersion table) follow C's fixed
-slots; their offsets and counts live in C itself (read with int(C[...])). O is the load
-breakdown (physics/breakdown.py names it): the body-frame vectors first, then the scalars,
-world_R_body, and the added mass the adaptor puts into MuJoCo's mass matrix.
+Every slot is one row below: its index name, its size in floats, its unit and what it holds
+(the breakdown's slots also their field names and the MCAP channel that carries them). The
+index names (S_POS, O_LIFT, C_RHO_AIR, ...) are generated from the rows as module-level ints,
+so numba-compiled code sees constants; physics/breakdown.py, mcap/schemas.py and the adaptors
+take their names, units and offsets from the same rows (STATE, OUT, CONST, ...: Layout objects).
+
+Tables of variable size (aerodynamic coefficients, hull strips, fin rows, Wagner's immersion
+table, the sea) follow C's fixed slots; their offsets and counts live in C itself (read with
+int(C[...])). O is the breakdown: the body-frame vectors first, then the scalars, world_R_body,
+and the added mass the adaptor puts into MuJoCo's mass matrix. The scratch W is a row of named
+regions whose sizes depend on the hull's strip count n (SCRATCH; region offsets per n with
+scratch.at in the kernel, Scratch.offset here).
+
+Units: SI; "-" dimensionless; "id" an index stored as a float (-1: none); "count"; "code" an
+enumeration; "switch" 0 or 1.
 """
 
+from __future__ import annotations
 
-class _Slots:
-    """Hands out consecutive indices: take(n) returns the first of n new slots."""
+from typing import NamedTuple
 
-    def __init__(self):
-        self.n = 0
-
-    def take(self, n=1):
-        first = self.n
-        self.n += n
-        return first
+from .waves import MAX_COMPONENTS, WI_COLS
 
 
-# ---- state S (written by the adaptor from MjData) -----------------------------------------
-_s = _Slots()
-S_POS = _s.take(3)  # world position of the body origin, m
-S_R = _s.take(9)  # world_R_body, row-major (MuJoCo xmat)
-S_V = _s.take(3)  # world velocity of the body origin, m/s
-S_W = _s.take(3)  # body-frame angular velocity, rad/s
-S_WING = _s.take(2)  # wing opening, left and right, rad
-S_WING_RATE = _s.take(2)  # wing opening rates, rad/s
-S_PELVIC = _s.take(2)  # pelvic-fin deflection, left and right, rad
-S_THROTTLE = _s.take()  # propeller throttle, 0..1
-S_CG = _s.take(3)  # the robot's instantaneous CG (subtree centre of mass), body frame, m
-S_SURFACE = _s.take()  # still-water surface height, m
-S_TIME = _s.take()  # simulated time, s
-N_STATE = _s.n
+class Slot(NamedTuple):
+    """One declared slot of a flat array."""
 
-# ---- outputs O: the breakdown ---------------------------------------------------------------
-_o = _Slots()
-# body-frame vectors (N, or N m about the body origin for moments)
-O_LIFT = _o.take(3)
-O_DRAG = _o.take(3)
-O_AERO_M = _o.take(3)
-O_BUOY = _o.take(3)
-O_HYDRO_F = _o.take(3)
-O_HYDRO_M = _o.take(3)
-O_AM_F = _o.take(3)  # added mass: -C_A(nu) nu and the Jdot term
-O_AM_M = _o.take(3)
-O_SLAM_F = _o.take(3)  # momentum-form load of parts gaining added mass (entry)
-O_SLAM_M = _o.take(3)
-O_THRUST = _o.take(3)
-O_F = _o.take(3)  # total force: what the adaptor applies
-O_M = _o.take(3)  # total moment about the body origin
-N_VECTORS = (_o.n) // 3
-# scalars
-O_ALPHA = _o.take()  # rad
-O_BETA = _o.take()  # rad
-O_AIRSPEED = _o.take()  # m/s
-O_WATERSPEED = _o.take()  # m/s
-O_WET = _o.take()  # hull wet volume fraction
-O_VSUB = _o.take()  # submerged hull volume, m^3
-O_COB = _o.take(3)  # centre of buoyancy, world, m
-O_HOB = _o.take(2)  # h/b of each wing half
-O_KL = _o.take(2)  # ground-effect lift factor per wing half
-O_KD = _o.take(2)  # ground-effect induced-drag factor per wing half
-O_WING_WET = _o.take(2)  # wet fraction of each wing
-O_PROP_IMM = _o.take()  # submerged fraction of the propeller disc
-O_TAU = _o.take(2)  # wing hinge torques, N m, + opens
-O_SLAM_P = _o.take()  # largest Wagner peak pressure over the hull strips, Pa
-O_MA_HEAVE = _o.take()  # M_A[2, 2], kg (logged)
-O_CLEAR = _o.take()  # height of the robot's lowest point (hull, fins, wings) above the surface, m (< 0: wet)
-O_CLEAR_HULL = _o.take()  # the hull's lowest point, m
-O_ETA = _o.take()  # local surface height above the still level under the body origin, m (0: still water)
-O_PORT_P = _o.take()  # gauge pressure at the pressure port: hydrostatic below the local surface + the wave's dynamic pressure, Pa
-N_SCALARS = _o.n - 3 * N_VECTORS
-O_R = _o.take(9)  # world_R_body of the evaluation (turns the vectors into the world frame)
-O_MA = _o.take(21)  # added mass, body frame about the origin, 6x6 lower triangle row-major
-O_ACTIVE = _o.take()  # 1 where O_MA is not all zero
-N_OUT = _o.n
+    name: str  # the module-level index name, e.g. "O_LIFT"
+    index: int  # its first float
+    size: int  # floats
+    unit: str
+    doc: str
+    fields: tuple[str, ...] = ()  # the breakdown (O) only: the name of each vector or scalar it holds
+    kind: str = ""  # the breakdown only: "vector" (body frame, 3 floats), "scalar", or "" (the adaptor's)
+    log: str = ""  # the breakdown only: the MCAP channel that carries its scalars besides the vectors
 
-# ---- constants C: fixed scalars --------------------------------------------------------------
-_c = _Slots()
-C_RHO_AIR = _c.take()
-C_RHO_WATER = _c.take()
-C_NU_WATER = _c.take()  # water kinematic viscosity, m^2/s
-C_GRAVITY = _c.take()
-C_WIND = _c.take(3)
-C_S_REF = _c.take()
-C_C_REF = _c.take()
-C_PITCH_DAMPING = _c.take()
-C_ARM = _c.take()
-C_AREA_SCALE = _c.take()
-C_WING_ROOT = _c.take(3)  # left hinge, body frame
-C_GE_CODE = _c.take()  # 0 none, 1 Wieselsberger, 2 Phillips-Hunsaker
-C_GE_BLEND0 = _c.take()
-C_GE_BLEND1 = _c.take()
-C_GE_INVW = _c.take()
-C_HYDRO_ON = _c.take()  # viscous hydrodynamics (drag, fin lift)
-C_AM_ON = _c.take()  # added mass, C_A and entry load
-C_PROP_ON = _c.take()
-C_PROP_KFULL = _c.take()  # 4 P_u / (rho A) at full throttle, m^3/s^3
-C_PROP_PU = _c.take()  # useful power at full throttle, W
-C_PROP_POS = _c.take(3)
-C_PROP_R = _c.take()
-C_PELVIC_POS = _c.take(3)
-C_PELVIC_AREA = _c.take()
-C_TAIL_AREA = _c.take()
-C_TAIL_POS = _c.take(3)
-# hull
-C_N_STRIPS = _c.take()
-C_HULL_W = _c.take()
-C_HULL_H = _c.take()
-C_HULL_ZA = _c.take()
-C_HULL_DX = _c.take()
-C_HULL_V = _c.take()
-C_HULL_CX = _c.take()  # full-submersion centroid x, body frame
-C_BOX_CX = _c.take()
-C_BOX_HX = _c.take()
-C_HULL_LEN = _c.take()  # hull length, m (Reynolds number)
-C_HULL_SWET = _c.take()  # wetted surface of the whole hull, m^2
-C_HULL_FF = _c.take()  # form factor 1 + k
-C_G_SUM = _c.take()
-C_CROSS_Y = _c.take()  # (eta C_dc sway * H)^2
-C_CROSS_Z = _c.take()  # (eta C_dc heave * W)^2
-C_RAD_B = _c.take()  # free-surface radiation damping per waterplane area, N s / m^3
-C_AM_Y = _c.take()  # rho pi H^2 dx: sway added mass of a strip per g^2, kg
-C_AM_Z = _c.take()  # rho pi W^2 dx: heave, kg
-C_AM_R = _c.take()  # rho pi (W^2 - H^2)^2 dx / 8: roll inertia per g^4, kg m^2
-C_AM_X = _c.take()  # k1 rho: axial added mass per wet strip volume, kg/m^3
-# tables: offsets and counts
-C_AERO_OFF = _c.take()
-C_AERO_N = _c.take()
-C_AERO_A0 = _c.take()
-C_AERO_STEP = _c.take()
-C_PLATE_PELVIC = _c.take()
-C_PLATE_TAIL = _c.take()
-C_WINGTAB_OFF = _c.take()
-C_STRIP_OFF = _c.take()
-C_FIN_OFF = _c.take()  # the six fixed fins
-C_WINGFIN_OFF = _c.take()  # two sides x (WING_GRID + 1) openings
-C_WAGNER_OFF = _c.take()
-C_WAGNER_N = _c.take()
-C_WAGNER_STEP = _c.take()
-# waves (physics/waves.py): the component table's offset and count (0: still water), bounds over
-# the whole sea: sum a (|eta|, the crest bound), sum a w (|d eta/dt|), sum a k (|grad eta|); the
-# log-profile wind over the sea (waves.WI_* layout); the pressure port (body frame)
-C_WAVE_OFF = _c.take()
-C_WAVE_N = _c.take()
-C_WAVE_AMAX = _c.take()
-C_WAVE_RATE = _c.take()
-C_WAVE_SLOPE = _c.take()
-C_LOGWIND = _c.take(5)
-C_PORT_POS = _c.take(3)
-# the adaptor's MjModel addresses (written by sim/callback.py; -1 where absent)
-C_ROOT_BODY = _c.take()
-C_ROOT_DOF = _c.take()
-C_WING_QPOS = _c.take(2)
-C_WING_DOF = _c.take(2)
-C_PELVIC_QPOS = _c.take(2)
-C_PROP_ACT = _c.take()
-C_M_ADR = _c.take(21)  # CSR addresses of the free joint's 6x6 lower triangle in MjData.M
-# the native adaptor's view of MjData (sim/native.py writes them when it installs): 8-byte word
-# indices of MjData's pointers and of its time, and the address of mj_factorM in this process
-C_DW_QPOS = _c.take()
-C_DW_QVEL = _c.take()
-C_DW_CTRL = _c.take()
-C_DW_XPOS = _c.take()
-C_DW_XMAT = _c.take()
-C_DW_COM = _c.take()
-C_DW_QFRC = _c.take()
-C_DW_M = _c.take()
-C_DW_USERDATA = _c.take()
-C_DW_TIME = _c.take()
-C_FACTOR_FN = _c.take()
-C_N_TOTAL = _c.take()  # len(C)
-N_FIXED = _c.n
 
+class Layout:
+    """The slots of one flat array in declaration order, with consecutive indices."""
+
+    def __init__(self, array: str, rows):
+        self.array = array
+        self.slots: tuple[Slot, ...] = ()
+        n = 0
+        out = []
+        for row in rows:
+            name, size, unit, doc, *rest = row
+            opts = rest[0] if rest else {}
+            fields = tuple(opts.get("fields", ()))
+            out.append(Slot(name, n, size, unit, doc, fields, opts.get("kind", ""), opts.get("log", "")))
+            n += size
+        self.slots = tuple(out)
+        self.size = n
+        self._by_name = {s.name: s for s in self.slots}
+        if len(self._by_name) != len(self.slots):
+            raise ValueError(f"layout {array}: a slot name is declared twice")
+        for s in self.slots:
+            if s.size < 1 or not s.unit or not s.doc:
+                raise ValueError(f"layout {array}: slot {s.name} needs a size, a unit and a description")
+
+    def __getitem__(self, name: str) -> Slot:
+        return self._by_name[name]
+
+    def __iter__(self):
+        return iter(self.slots)
+
+    def indices(self) -> dict[str, int]:
+        """Returns {index name: first float} of every slot."""
+        return {s.name: s.index for s in self.slots}
+
+
+def _lr(stem: str) -> tuple[str, str]:
+    return (f"{stem}_left", f"{stem}_right")
+
+
+def _vec(field: str, unit: str, doc: str):
+    return (f"O_{field}", 3, unit, doc)
+
+
+# ---- state S (written by the adaptor from MjData) ---------------------------------------------
+STATE = Layout("S", [
+    ("S_POS", 3, "m", "world position of the body origin"),
+    ("S_R", 9, "-", "world_R_body, row-major (MuJoCo xmat)"),
+    ("S_V", 3, "m/s", "world velocity of the body origin"),
+    ("S_W", 3, "rad/s", "body-frame angular velocity"),
+    ("S_WING", 2, "rad", "wing opening, left and right"),
+    ("S_WING_RATE", 2, "rad/s", "wing opening rates, left and right"),
+    ("S_PELVIC", 2, "rad", "pelvic-fin deflection, left and right"),
+    ("S_THROTTLE", 1, "-", "propeller throttle 0..1 (the propeller actuator's ctrl)"),
+    ("S_CG", 3, "m", "the robot's instantaneous CG (subtree centre of mass), body frame"),
+    ("S_SURFACE", 1, "m", "still-water surface height"),
+    ("S_TIME", 1, "s", "simulated time"),
+])
+
+# ---- outputs O: the breakdown -------------------------------------------------------------------
+# body-frame vectors (N, or N m about the body origin for moments), then the scalars, then the
+# adaptor's part (world_R_body of the evaluation, the added mass, its flag)
+OUT = Layout("O", [
+    ("O_LIFT", 3, "N", "aerodynamic lift of the wings and tail", {"kind": "vector", "fields": ("aero_lift",)}),
+    ("O_DRAG", 3, "N", "aerodynamic drag", {"kind": "vector", "fields": ("aero_drag",)}),
+    ("O_AERO_M", 3, "N m", "aerodynamic moment", {"kind": "vector", "fields": ("aero_moment",)}),
+    ("O_BUOY", 3, "N", "buoyancy (in waves: the incident-wave pressure load, Froude-Krylov included)",
+     {"kind": "vector", "fields": ("buoyancy",)}),
+    ("O_HYDRO_F", 3, "N", "viscous hydrodynamic force (hull drag, fin lift and drag)",
+     {"kind": "vector", "fields": ("hydro_force",)}),
+    ("O_HYDRO_M", 3, "N m", "viscous hydrodynamic moment", {"kind": "vector", "fields": ("hydro_moment",)}),
+    ("O_AM_F", 3, "N", "added mass: -C_A(nu) nu and the Jdot term (in waves + M_A times the water's acceleration)",
+     {"kind": "vector", "fields": ("added_mass_force",)}),
+    ("O_AM_M", 3, "N m", "added-mass moment", {"kind": "vector", "fields": ("added_mass_moment",)}),
+    ("O_SLAM_F", 3, "N", "momentum-form load of parts gaining added mass (entry)",
+     {"kind": "vector", "fields": ("slam_force",)}),
+    ("O_SLAM_M", 3, "N m", "momentum-form moment (entry)", {"kind": "vector", "fields": ("slam_moment",)}),
+    ("O_THRUST", 3, "N", "propeller thrust", {"kind": "vector", "fields": ("thrust",)}),
+    ("O_F", 3, "N", "total force: what the adaptor applies", {"kind": "vector", "fields": ("total_force",)}),
+    ("O_M", 3, "N m", "total moment about the body origin", {"kind": "vector", "fields": ("total_moment",)}),
+    ("O_ALPHA", 1, "rad", "angle of attack of the air flow on the body", {"kind": "scalar", "fields": ("alpha",)}),
+    ("O_BETA", 1, "rad", "sideslip angle of the air flow", {"kind": "scalar", "fields": ("beta",)}),
+    ("O_AIRSPEED", 1, "m/s", "speed relative to the air (wind included)", {"kind": "scalar", "fields": ("airspeed",)}),
+    ("O_WATERSPEED", 1, "m/s", "speed relative to the water", {"kind": "scalar", "fields": ("water_speed",)}),
+    ("O_WET", 1, "-", "wetted fraction of the hull 0..1",
+     {"kind": "scalar", "fields": ("wet_fraction",), "log": "state"}),
+    ("O_VSUB", 1, "m^3", "submerged hull volume", {"kind": "scalar", "fields": ("submerged_volume",)}),
+    ("O_COB", 3, "m", "centre of buoyancy, world", {"kind": "scalar", "fields": ("cob_x", "cob_y", "cob_z")}),
+    ("O_HOB", 2, "-", "{side} wing height over span h/b", {"kind": "scalar", "fields": _lr("h_over_b"), "log": "state"}),
+    ("O_KL", 2, "-", "{side} wing ground-effect lift factor",
+     {"kind": "scalar", "fields": _lr("k_lift"), "log": "state"}),
+    ("O_KD", 2, "-", "{side} wing ground-effect induced-drag factor",
+     {"kind": "scalar", "fields": _lr("k_drag"), "log": "state"}),
+    ("O_WING_WET", 2, "-", "wet fraction of the {side} wing", {"kind": "scalar", "fields": _lr("wing_wet")}),
+    ("O_PROP_IMM", 1, "-", "submerged fraction of the propeller disc", {"kind": "scalar", "fields": ("prop_immersion",)}),
+    ("O_TAU", 2, "N m", "{side} wing hinge torque (+ opens)",
+     {"kind": "scalar", "fields": _lr("hinge_torque"), "log": "forces"}),
+    ("O_SLAM_P", 1, "Pa", "largest Wagner peak pressure over the hull strips",
+     {"kind": "scalar", "fields": ("slam_pressure",)}),
+    ("O_MA_HEAVE", 1, "kg", "M_A[2, 2], the heave added mass", {"kind": "scalar", "fields": ("added_mass_heave",)}),
+    ("O_CLEAR", 1, "m", "height of the robot's lowest point (hull, fins, wings) above the surface (< 0: wet)",
+     {"kind": "scalar", "fields": ("clearance",)}),
+    ("O_CLEAR_HULL", 1, "m", "height of the hull's lowest point above the surface",
+     {"kind": "scalar", "fields": ("hull_clearance",)}),
+    ("O_ETA", 1, "m", "height of the water surface under the root-body origin (waves; 0 in still water)",
+     {"kind": "scalar", "fields": ("surface_z",), "log": "state"}),
+    ("O_PORT_P", 1, "Pa", "gauge pressure at the pressure port: hydrostatic below the local surface + the "
+     "wave's dynamic pressure", {"kind": "scalar", "fields": ("port_pressure",)}),
+    ("O_R", 9, "-", "world_R_body of the evaluation, row-major (turns the vectors into the world frame)"),
+    ("O_MA", 21, "kg, kg m, kg m^2", "added mass M_A, body frame about the origin, 6x6 lower triangle row-major"),
+    ("O_ACTIVE", 1, "switch", "1 where O_MA is not all zero"),
+])
+
+# ---- constants C: fixed scalars --------------------------------------------------------------------
+CONST = Layout("C", [
+    ("C_RHO_AIR", 1, "kg/m^3", "air density"),
+    ("C_RHO_WATER", 1, "kg/m^3", "water density"),
+    ("C_NU_WATER", 1, "m^2/s", "water kinematic viscosity"),
+    ("C_GRAVITY", 1, "m/s^2", "gravitational acceleration"),
+    ("C_WIND", 3, "m/s", "uniform wind, world"),
+    ("C_S_REF", 1, "m^2", "aerodynamic reference area (the table's)"),
+    ("C_C_REF", 1, "m", "aerodynamic reference chord"),
+    ("C_PITCH_DAMPING", 1, "-", "pitch-damping derivative C_mq on q c/2V"),
+    ("C_ARM", 1, "m", "wing arm length"),
+    ("C_AREA_SCALE", 1, "-", "(arm / design arm)^2: the wing area's scale"),
+    ("C_WING_ROOT", 3, "m", "left wing hinge, body frame"),
+    ("C_GE_CODE", 1, "code", "ground-effect model: 0 none, 1 Wieselsberger, 2 Phillips-Hunsaker"),
+    ("C_GE_BLEND0", 1, "-", "h/b where the ground-effect factors start fading to 1"),
+    ("C_GE_BLEND1", 1, "-", "h/b beyond which the factors are exactly 1"),
+    ("C_GE_INVW", 1, "-", "1 / (C_GE_BLEND1 - C_GE_BLEND0)"),
+    ("C_HYDRO_ON", 1, "switch", "viscous hydrodynamics (drag, fin lift)"),
+    ("C_AM_ON", 1, "switch", "added mass, C_A and the entry load"),
+    ("C_PROP_ON", 1, "switch", "the propeller"),
+    ("C_PROP_KFULL", 1, "m^3/s^3", "4 P_u / (rho A) at full throttle"),
+    ("C_PROP_PU", 1, "W", "useful power at full throttle"),
+    ("C_PROP_POS", 3, "m", "propeller disc centre, body frame"),
+    ("C_PROP_R", 1, "m", "propeller radius"),
+    ("C_PELVIC_POS", 3, "m", "left pelvic-fin hinge, body frame (right: y mirrored)"),
+    ("C_PELVIC_AREA", 1, "m^2", "one pelvic fin's area"),
+    ("C_TAIL_AREA", 1, "m^2", "the tail fins' area (upper and lower)"),
+    ("C_TAIL_POS", 3, "m", "the tail's aerodynamic centre, body frame"),
+    # hull
+    ("C_N_STRIPS", 1, "count", "hull strips n"),
+    ("C_HULL_W", 1, "m", "largest section half-width W"),
+    ("C_HULL_H", 1, "m", "largest section half-height H"),
+    ("C_HULL_ZA", 1, "m", "hull axis height, body frame"),
+    ("C_HULL_DX", 1, "m", "strip length"),
+    ("C_HULL_V", 1, "m^3", "hull volume"),
+    ("C_HULL_CX", 1, "m", "full-submersion centroid x, body frame"),
+    ("C_BOX_CX", 1, "m", "centre x of the sections' bounding box, body frame"),
+    ("C_BOX_HX", 1, "m", "half-length of the sections' bounding box"),
+    ("C_HULL_LEN", 1, "m", "hull length (Reynolds number)"),
+    ("C_HULL_SWET", 1, "m^2", "wetted surface of the whole hull"),
+    ("C_HULL_FF", 1, "-", "form factor 1 + k (Hoerner)"),
+    ("C_G_SUM", 1, "-", "sum of the strips' section scales g"),
+    ("C_CROSS_Y", 1, "m^2", "(eta C_dc sway H)^2"),
+    ("C_CROSS_Z", 1, "m^2", "(eta C_dc heave W)^2"),
+    ("C_RAD_B", 1, "N s/m^3", "free-surface radiation damping per waterplane area"),
+    ("C_AM_Y", 1, "kg", "rho pi H^2 dx: sway added mass of a strip per g^2"),
+    ("C_AM_Z", 1, "kg", "rho pi W^2 dx: heave added mass of a strip per g^2"),
+    ("C_AM_R", 1, "kg m^2", "rho pi (W^2 - H^2)^2 dx / 8: roll added inertia of a strip per g^4"),
+    ("C_AM_X", 1, "kg/m^3", "k1 rho: axial added mass per wet strip volume"),
+    # tables: offsets and counts
+    ("C_AERO_OFF", 1, "id", "offset of the aerodynamic table (AERO_COLS columns per row)"),
+    ("C_AERO_N", 1, "count", "its rows"),
+    ("C_AERO_A0", 1, "deg", "its first angle of attack"),
+    ("C_AERO_STEP", 1, "deg", "its angle step"),
+    ("C_PLATE_PELVIC", 1, "id", "offset of the pelvic fins' plate table"),
+    ("C_PLATE_TAIL", 1, "id", "offset of the tail's plate table"),
+    ("C_WINGTAB_OFF", 1, "id", "offset of the wing geometry per degree (WINGTAB_COLS columns)"),
+    ("C_STRIP_OFF", 1, "id", "offset of the hull strip rows (ST_COLS columns)"),
+    ("C_FIN_OFF", 1, "id", "offset of the six fixed fins' rows (FN_COLS columns)"),
+    ("C_WINGFIN_OFF", 1, "id", "offset of the wing fin rows: two sides x (WING_GRID + 1) openings"),
+    ("C_WAGNER_OFF", 1, "id", "offset of Wagner's immersion table"),
+    ("C_WAGNER_N", 1, "count", "its rows"),
+    ("C_WAGNER_STEP", 1, "-", "its grid step"),
+    # waves (physics/waves.py): the component table, bounds over the whole sea, the log-profile
+    # wind over the sea (waves.WI_* layout), the pressure port
+    ("C_WAVE_OFF", 1, "id", "offset of the wave component table (0: still water)"),
+    ("C_WAVE_N", 1, "count", "wave components"),
+    ("C_WAVE_AMAX", 1, "m", "sum of the amplitudes a: the crest bound |eta|"),
+    ("C_WAVE_RATE", 1, "m/s", "sum a w: the bound on |d eta/dt|"),
+    ("C_WAVE_SLOPE", 1, "-", "sum a k: the bound on |grad eta|"),
+    ("C_LOGWIND", WI_COLS, "m, m/s", "the log-profile wind over the sea (waves.WI_* layout)"),
+    ("C_PORT_POS", 3, "m", "the pressure port, body frame"),
+    # the adaptor's MjModel addresses (written by sim/callback.py; -1 where absent)
+    ("C_ROOT_BODY", 1, "id", "the root body"),
+    ("C_ROOT_DOF", 1, "id", "the free joint's first dof (-1: welded to the world)"),
+    ("C_WING_QPOS", 2, "id", "the wing hinges' qpos addresses"),
+    ("C_WING_DOF", 2, "id", "the wing hinges' dof addresses"),
+    ("C_PELVIC_QPOS", 2, "id", "the pelvic hinges' qpos addresses"),
+    ("C_PROP_ACT", 1, "id", "the propeller actuator"),
+    ("C_M_ADR", 21, "id", "CSR addresses of the free joint's 6x6 lower triangle in MjData.M"),
+    # the native adaptor's view of MjData (sim/native.py writes them when it installs): 8-byte word
+    # indices of MjData's pointers and of its time, and the address of mj_factorM in this process
+    ("C_DW_QPOS", 1, "id", "word of MjData.qpos"),
+    ("C_DW_QVEL", 1, "id", "word of MjData.qvel"),
+    ("C_DW_CTRL", 1, "id", "word of MjData.ctrl"),
+    ("C_DW_XPOS", 1, "id", "word of MjData.xpos"),
+    ("C_DW_XMAT", 1, "id", "word of MjData.xmat"),
+    ("C_DW_COM", 1, "id", "word of MjData.subtree_com"),
+    ("C_DW_QFRC", 1, "id", "word of MjData.qfrc_passive"),
+    ("C_DW_M", 1, "id", "word of MjData.M"),
+    ("C_DW_USERDATA", 1, "id", "word of MjData.userdata"),
+    ("C_DW_TIME", 1, "id", "word of MjData.time"),
+    ("C_FACTOR_FN", 1, "id", "address of mj_factorM in this process"),
+    ("C_N_TOTAL", 1, "count", "len(C)"),
+])
+
+# ---- rows of C's tables ------------------------------------------------------------------------
 # aerodynamic table rows: 6 columns (CL, CD, CM, CL_body, CD_body, CM_body) on a uniform alpha grid
 AERO_COLS = 6
 # plate tables: PLATE_N + 1 rows of (CL, CD) every PLATE_STEP_DEG over -180..180 deg
@@ -184,50 +255,137 @@ PLATE_STEP_DEG = 0.5
 WINGTAB_COLS = 7
 WING_GRID = 90  # the wing tables have one row per degree, 0..WING_GRID
 
-# hull strip rows
-_t = _Slots()
-ST_IG = _t.take()  # 1/g
-ST_XG = _t.take()  # x/g
-ST_V = _t.take()  # strip volume, m^3
-ST_VX = _t.take()  # v x
-ST_K3 = _t.take()  # g^3 dx
-ST_X = _t.take()  # station x, m
-ST_G = _t.take()  # section scale
-ST_G2 = _t.take()
-ST_WY = _t.take()  # Lamb 3-D weight on the sway/yaw added mass
-ST_WZ = _t.take()  # Lamb 3-D weight on the heave/pitch added mass
-ST_COLS = _t.n
+STRIP = Layout("ST", [  # one hull strip (hull.hull_block)
+    ("ST_IG", 1, "-", "1/g"),
+    ("ST_XG", 1, "m", "x/g"),
+    ("ST_V", 1, "m^3", "strip volume"),
+    ("ST_VX", 1, "m^4", "v x"),
+    ("ST_K3", 1, "m", "g^3 dx"),
+    ("ST_X", 1, "m", "station x, body frame"),
+    ("ST_G", 1, "-", "section scale g"),
+    ("ST_G2", 1, "-", "g^2"),
+    ("ST_WY", 1, "-", "Lamb 3-D weight on the sway/yaw added mass"),
+    ("ST_WZ", 1, "-", "Lamb 3-D weight on the heave/pitch added mass"),
+])
 
-# fin rows
-_f = _Slots()
-FN_C = _f.take(3)  # centre, body frame, m
-FN_N = _f.take(3)  # unit normal
-FN_CH = _f.take(3)  # chord axis (toward the leading edge)
-FN_SP = _f.take(3)  # span axis (root to tip)
-FN_AREA = _f.take()
-FN_SPAN = _f.take()
-FN_CHORD = _f.take()
-FN_SLOPE = _f.take()  # dC_N/dalpha at 0, 1/rad
-FN_CN90 = _f.take()
-FN_CD0 = _f.take()
-FN_AVOL = _f.take()  # added mass / rho for motion normal to the plate, m^3
-FN_HP = _f.take(3)  # hinge point
-FN_HA = _f.take(3)  # hinge axis
-FN_AMD = _f.take(6)  # added-mass basis (n, c x n): M_fin = m (d d' + s s' + c c')
-FN_AMS = _f.take(6)  # (0, e_span x n) sqrt(span^2 / 12): the plate rolling about its chord line
-FN_AMC = _f.take(6)  # (0, e_chord x n) sqrt(chord^2 / 32): the 2-D plate pitching about mid-chord
-FN_COLS = _f.n
+FIN = Layout("FN", [  # one fin plate (fins.fin_row)
+    ("FN_C", 3, "m", "centre, body frame"),
+    ("FN_N", 3, "-", "unit normal"),
+    ("FN_CH", 3, "-", "chord axis (toward the leading edge)"),
+    ("FN_SP", 3, "-", "span axis (root to tip)"),
+    ("FN_AREA", 1, "m^2", "area"),
+    ("FN_SPAN", 1, "m", "span"),
+    ("FN_CHORD", 1, "m", "chord"),
+    ("FN_SLOPE", 1, "1/rad", "dC_N/dalpha at 0"),
+    ("FN_CN90", 1, "-", "normal-force coefficient at 90 deg"),
+    ("FN_CD0", 1, "-", "zero-lift drag coefficient"),
+    ("FN_AVOL", 1, "m^3", "added mass / rho for motion normal to the plate"),
+    ("FN_HP", 3, "m", "hinge point, body frame"),
+    ("FN_HA", 3, "-", "hinge axis"),
+    ("FN_AMD", 6, "-, m", "added-mass basis (n, c x n): M_fin = m (d d' + s s' + c c')"),
+    ("FN_AMS", 6, "-, m", "(0, e_span x n) sqrt(span^2 / 12): the plate rolling about its chord line"),
+    ("FN_AMC", 6, "-, m", "(0, e_chord x n) sqrt(chord^2 / 32): the 2-D plate pitching about mid-chord"),
+])
 N_FIXED_FINS = 6  # pelvic L, R, root plates L, R, tail upper, lower
 
 # wave samples in the scratch W (loads.wave_offsets): one row per point where the loads read the
 # sea, body-frame flow at the point (or at the surface above it when it is out of the water)
-_p = _Slots()
-PT_ETA = _p.take()  # local surface elevation above the still level, m
-PT_EX = _p.take()  # d eta/dx, world
-PT_EY = _p.take()  # d eta/dy
-PT_ET = _p.take()  # d eta/dt, m/s
-PT_V = _p.take(3)  # orbital velocity, body frame, m/s
-PT_A = _p.take(3)  # orbital acceleration, body frame, m/s^2
-PT_P = _p.take()  # the incident wave's dynamic pressure, Pa
-PT_COLS = _p.n
+POINT = Layout("PT", [
+    ("PT_ETA", 1, "m", "local surface elevation above the still level"),
+    ("PT_EX", 1, "-", "d eta/dx, world"),
+    ("PT_EY", 1, "-", "d eta/dy, world"),
+    ("PT_ET", 1, "m/s", "d eta/dt"),
+    ("PT_V", 3, "m/s", "orbital velocity, body frame"),
+    ("PT_A", 3, "m/s^2", "orbital acceleration, body frame"),
+    ("PT_P", 1, "Pa", "the incident wave's dynamic pressure"),
+])
 N_FIN_POINTS = N_FIXED_FINS + 4  # the six fixed fins, then left wing rows j, j + 1, right wing rows j, j + 1
+
+
+class Region(NamedTuple):
+    """One region of the scratch W: per_strip * n + fixed floats for a hull of n strips."""
+
+    name: str
+    per_strip: int
+    fixed: int
+    doc: str
+
+
+class Scratch:
+    """The scratch W's regions in order; each region's W_* name is (strips, floats): its offset is
+    strips * n + floats for a hull of n strips (scratch.at in the kernel, offset here)."""
+
+    def __init__(self, rows):
+        self.regions = tuple(Region(*r) for r in rows)
+        a = b = 0
+        self._at = {}
+        for r in self.regions:
+            self._at[r.name] = (a, b)
+            a += r.per_strip
+            b += r.fixed
+        self._end = (a, b)
+
+    def indices(self) -> dict[str, tuple[int, int]]:
+        """Returns {region name: (strips, floats)} (the offset's coefficients)."""
+        return dict(self._at)
+
+    def offset(self, name: str, n_strips: int) -> int:
+        """Returns the first float of region `name` for a hull of n_strips strips."""
+        a, b = self._at[name]
+        return a * n_strips + b
+
+    def size(self, n_strips: int) -> int:
+        """Returns W's length for a hull of n_strips strips."""
+        return self._end[0] * n_strips + self._end[1]
+
+
+N_TRI = 21  # a symmetric 6x6 matrix's lower triangle, row-major
+SCRATCH = Scratch([
+    ("W_WET", 1, 0, "the hull strips' wet shares f (buoyancy.hull_hydrostatics)"),
+    ("W_WATERLINE", 1, 0, "the strips' waterline parameters h (h >= 1 fully wet)"),
+    ("W_MA", 0, N_TRI, "M_A being summed (added_mass.added_mass_loads), body frame, lower triangle"),
+    ("W_MA_RATE", 0, N_TRI, "the rate of M_A's growing part (the momentum-form entry load)"),
+    ("W_JOINT_MASS", 0, N_TRI, "J' M_A J: the free joint's block the adaptor adds to MjData.M"),
+    ("W_WAVE_CS", 0, 2 * MAX_COMPONENTS, "cos and sin of each wave component's phase at a point (waves.sample)"),
+    ("W_WAVE_STRIPS", POINT.size, 0, "the sea at each hull strip (POINT rows)"),
+    ("W_WAVE_FINS", 0, N_FIN_POINTS * POINT.size, "the sea at each fin point (POINT rows)"),
+])
+
+# ---- the module-level names the kernel reads -----------------------------------------------------
+for _layout in (STATE, OUT, CONST, STRIP, FIN, POINT):
+    globals().update(_layout.indices())
+globals().update(SCRATCH.indices())
+del _layout
+
+N_STATE = STATE.size
+N_OUT = OUT.size
+N_VECTORS = sum(1 for s in OUT if s.kind == "vector")
+N_SCALARS = sum(s.size for s in OUT if s.kind == "scalar")
+N_FIXED = CONST.size
+ST_COLS = STRIP.size
+FN_COLS = FIN.size
+PT_COLS = POINT.size
+
+
+def _check() -> None:
+    """The breakdown's order as the kernel and the logger assume it: vectors, then scalars, then
+    the adaptor's slots; every field name once."""
+    kinds = [s.kind for s in OUT]
+    order = {"vector": 0, "scalar": 1, "": 2}
+    if [order[k] for k in kinds] != sorted(order[k] for k in kinds):
+        raise ValueError("layout O: vectors first, then scalars, then the adaptor's slots")
+    for s in OUT:
+        want = 1 if s.kind == "vector" else s.size if s.kind == "scalar" else 0
+        if len(s.fields) != want:
+            raise ValueError(f"layout O: slot {s.name} needs {want} field names")
+    names = [f for s in OUT for f in s.fields]
+    if len(set(names)) != len(names):
+        raise ValueError("layout O: a field name is declared twice")
+    # added_mass_loads sums M_A and its rate side by side; buoyancy leaves the wet shares at 0
+    # and the waterline parameters at n (the hydrodynamics read W[i], W[n + i])
+    at = SCRATCH.indices()
+    if at["W_MA_RATE"] != (at["W_MA"][0], at["W_MA"][1] + N_TRI) or at["W_WET"] != (0, 0) or at["W_WATERLINE"] != (1, 0):
+        raise ValueError("layout W: W_WET, W_WATERLINE lead and W_MA_RATE follows W_MA")
+
+
+_check()

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from . import added_mass, aerodynamics, buoyancy, fins, hydrodynamics, propulsion, waves
 from ._kernel import kernel
 from .geometry import opening_index
+from .scratch import at
 from .layout import (C_AM_ON, C_BOX_CX, C_BOX_HX, C_FIN_OFF, C_GRAVITY, C_HULL_H, C_HULL_W, C_HULL_ZA,
                      C_HYDRO_ON, C_LOGWIND, C_N_STRIPS, C_PORT_POS, C_PROP_KFULL, C_PROP_ON, C_PROP_POS,
                      C_PROP_PU, C_PROP_R, C_RHO_WATER, C_STRIP_OFF, C_WAVE_AMAX, C_WAVE_N, C_WAVE_OFF, C_WIND,
@@ -22,7 +23,8 @@ from .layout import (C_AM_ON, C_BOX_CX, C_BOX_HX, C_FIN_OFF, C_GRAVITY, C_HULL_H
                      O_ETA, O_F, O_HYDRO_F, O_HYDRO_M, O_M, O_MA, O_MA_HEAVE, O_PORT_P, O_PROP_IMM, O_R,
                      O_SLAM_P, O_TAU, O_THRUST, O_VSUB, O_WATERSPEED, O_WET, O_WING_WET, PT_A, PT_COLS, PT_ET,
                      PT_ETA, PT_EX, PT_EY, PT_P, PT_V, S_CG, S_PELVIC, S_POS, S_R, S_SURFACE, S_THROTTLE,
-                     S_TIME, S_V, S_W, S_WING, S_WING_RATE, ST_COLS, ST_G, ST_V, ST_X)
+                     S_TIME, S_V, S_W, S_WING, S_WING_RATE, SCRATCH, ST_COLS, ST_G, ST_V, ST_X, W_WAVE_CS,
+                     W_WAVE_FINS, W_WAVE_STRIPS)
 
 
 @dataclass(frozen=True, slots=True)
@@ -39,15 +41,12 @@ class RobotConstants:
 def wave_offsets(n_strips):
     """Returns the offsets in W of the wave samples: (cos and sin of each component, the hull
     strips' rows, the fins' rows), rows of PT_COLS floats (layout PT_*)."""
-    cs = 2 * n_strips + 3 * added_mass.N_TRI + 16
-    strips = cs + 2 * waves.MAX_COMPONENTS
-    return cs, strips, strips + n_strips * PT_COLS
+    return at(W_WAVE_CS, n_strips), at(W_WAVE_STRIPS, n_strips), at(W_WAVE_FINS, n_strips)
 
 
 def workspace_size(n_strips: int) -> int:
-    """Returns the scratch length robot_loads needs for a hull of n_strips strips."""
-    # strips, M_A and its rate, the joint-space block, then the wave samples
-    return wave_offsets(n_strips)[2] + N_FIN_POINTS * PT_COLS
+    """Returns the scratch length robot_loads needs for a hull of n_strips strips (layout.SCRATCH)."""
+    return SCRATCH.size(n_strips)
 
 
 @kernel

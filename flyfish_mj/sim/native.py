@@ -139,6 +139,7 @@ from numba.extending import intrinsic
 from flyfish_mj.physics import layout as L
 from {pkg}.joint_space import add_loads, free_joint_mass
 from {pkg}.loads import robot_loads
+from {pkg}.scratch import at
 
 W_NUMERIC = {w_numeric}  # word of mjModel.numeric_data
 N_STATE = L.N_STATE
@@ -252,7 +253,8 @@ def passive_body(m, d, apply):
     if d0 < 0 or not O[L.O_ACTIVE] > 0.0:  # (a NaN is not > 0 either)
         return 0
     n = int(C[L.C_N_STRIPS])
-    mq = W[2 * n + 42:2 * n + 63]
+    j = at(L.W_JOINT_MASS, n)
+    mq = W[j:j + L.N_TRI]
     free_joint_mass(O[L.O_R:L.O_R + 9], O, mq)
     top = 0
     for k in range(21):

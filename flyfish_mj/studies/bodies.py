@@ -6,9 +6,9 @@ equal-length strips nose to tail, each an elliptic prism a = W g, b = H g holdin
 exact volume, placed at the slice's volume centroid) for any section-scale profile g(xi), by
 quadrature instead of the robot's closed form. `body_constants` takes the robot's constants C
 (physics.constants.build_constants) and puts such a table in place of its hull through the
-builder's own physics.hull.hull_block, writing the few hull slots build_constants writes beside
-it (crossflow and strip added-mass scales) with the same formulas; with the robot's table it
-returns build_constants' C to the last bit (tests/unit/test_validate.py). `bare=True` removes the
+robot's own hull builder, physics.constants.hull_constants (the strip rows and the crossflow and
+strip added-mass scales beside them); with the robot's table it returns build_constants' C to
+the last bit (tests/unit/test_validate.py). `bare=True` removes the
 fins and wings (their area and added mass set to zero) and the propeller, leaving the body.
 
 Also the DARPA SUBOFF bare-hull profile (Groves, Huang & Chang 1989), the prolate spheroid, and
@@ -23,10 +23,9 @@ import math
 import numpy as np
 
 from ..physics import geometry as geo
-from ..physics import hydrodynamics as hydro
 from ..physics import layout as L
-from ..physics.constants import build_constants
-from ..physics.hull import HullStrips, hull_block, lamb_coefficients
+from ..physics.constants import build_constants, hull_constants
+from ..physics.hull import HullStrips, lamb_coefficients
 from ..physics.loads import RobotConstants
 
 # --- DARPA SUBOFF AFF-1 bare hull ---------------------------------------------------------------
@@ -206,8 +205,8 @@ def robot_constants(params=None) -> list[float]:
 def body_constants(C_robot, strips: HullStrips, length: float, *, rho: float, crossflow_cd: float,
                    bare: bool = True) -> list[float]:
     """Returns a copy of the robot's C whose hull is the strip table `strips` of a body of `length`
-    (m) in water of density rho (kg/m^3): the builder's hull_block, and C_CROSS_Y/Z, C_AM_Y/Z/R/X
-    by build_constants' formulas; the tables after the strip rows are moved by the change in rows.
+    (m) in water of density rho (kg/m^3), written by the robot's own builder (constants.hull_constants:
+    the strip rows, C_CROSS_Y/Z, C_AM_Y/Z/R/X); the tables after the strip rows are moved by the change in rows.
     bare: fins, wings and propeller removed (their area and added mass zeroed)."""
     C0 = [float(v) for v in C_robot]
     off, n_old = int(C0[L.C_STRIP_OFF]), int(C0[L.C_N_STRIPS])
@@ -215,16 +214,7 @@ def body_constants(C_robot, strips: HullStrips, length: float, *, rho: float, cr
         raise ValueError("expected the strip rows right after C's fixed slots (build_constants' order)")
     rest = C0[off + n_old * L.ST_COLS:]
     C = C0[:L.N_FIXED]
-    hull_block(C, strips, length)
-    big_w, big_h = strips.half_width_max, strips.half_height_max
-    C[L.C_CROSS_Y] = (crossflow_cd * big_h) ** 2
-    C[L.C_CROSS_Z] = (crossflow_cd * hydro.HEAVE_TO_SWAY_CROSSFLOW * big_w) ** 2
-    k1, _, _ = lamb_coefficients(length / (2.0 * math.sqrt(big_w * big_h)))
-    dx = strips.strip_length
-    C[L.C_AM_Y] = rho * math.pi * big_h * big_h * dx
-    C[L.C_AM_Z] = rho * math.pi * big_w * big_w * dx
-    C[L.C_AM_R] = rho * math.pi * (big_w * big_w - big_h * big_h) ** 2 * dx / 8.0
-    C[L.C_AM_X] = k1 * rho
+    hull_constants(C, strips, length, rho=rho, crossflow_cd=crossflow_cd)
     C[L.C_RHO_WATER] = rho
     delta = len(C) - off - n_old * L.ST_COLS
     for name in _TABLE_OFFSETS:
