@@ -17,7 +17,7 @@ from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 
 from ..physics import layout as L
 from ..physics import waves as wv
-from ..sim.model import MOVING_BODIES, mesh_dir
+from ..sim.model import MOVING_BODIES, mesh_dir, python_hook_lifted
 from . import glb
 
 WORLD = "world"
@@ -247,10 +247,6 @@ def compiled_mjcf(spec: mujoco.MjSpec) -> str:
     """Returns the MJCF text of a run's spec (every parameter is applied on the spec, so the text
     recompiles to the run's model)."""
     # to_xml compiles, and MuJoCo cannot call a Python passive hook during a compile ("engine
-    # error: Python exception raised"): lift the process-global hook for that moment
-    hook = mujoco.get_mjcb_passive()
-    mujoco.set_mjcb_passive(None)
-    try:
+    # error: Python exception raised"): a Python-kernel hook is lifted for that moment
+    with python_hook_lifted():
         return spec.to_xml()
-    finally:
-        mujoco.set_mjcb_passive(hook)

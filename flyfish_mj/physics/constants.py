@@ -4,8 +4,8 @@ Built once per run configuration from the parameters and the few numbers the com
 decides (RobotConstants), laid out as physics/layout.py says. Python only, not part of the
 compiled kernel: the tables (aerodynamic coefficients, plates, wing geometry per degree, hull
 strips with their 3-D weights, fin rows, Wagner's immersion table) are computed here and read by
-the kernel through the offsets stored in C. The adaptor (sim/callback.py) adds the model's
-addresses (C_ROOT_BODY ... C_M_ADR).
+the kernel through the offsets stored in C. C begins with MAGIC and the layout's SIGNATURE: what
+the passive hook recognises its own models by (sim/native.py).
 """
 
 from __future__ import annotations
@@ -73,6 +73,8 @@ def build_constants(params, robot: RobotConstants, n_strips: int = N_STRIPS) -> 
     """Returns C (a list of floats, layout C_*) for a run's parameters and compiled model."""
     env, rb, ae, hy = params.environment, params.robot, params.aero, params.hydro
     C = [0.0] * L.N_FIXED
+    C[L.C_MAGIC] = L.MAGIC
+    C[L.C_LAYOUT] = L.SIGNATURE
     C[L.C_RHO_AIR] = env.air_density
     C[L.C_RHO_WATER] = env.water_density
     C[L.C_NU_WATER] = env.water_viscosity
@@ -108,8 +110,6 @@ def build_constants(params, robot: RobotConstants, n_strips: int = N_STRIPS) -> 
     C[L.C_PELVIC_AREA] = geo.PELVIC_FIN_AREA
     C[L.C_TAIL_AREA] = 2.0 * geo.TAIL_FIN_AREA
     C[L.C_TAIL_POS:L.C_TAIL_POS + 3] = (geo.X_TAIL + 0.03, 0.0, geo.HULL_AXIS_Z)
-    for slot in (L.C_ROOT_BODY, L.C_ROOT_DOF, L.C_PROP_ACT):
-        C[slot] = -1.0
     # ---- hull ----
     strips = make_hull_strips(n_strips)
     hull_constants(C, strips, geo.HULL_LENGTH, rho=rho, crossflow_cd=hy.crossflow_cd)

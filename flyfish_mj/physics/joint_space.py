@@ -3,10 +3,14 @@
 MuJoCo's free joint has qvel = (world velocity of the body origin, body-frame angular velocity),
 so the body-frame twist is nu = J qvel with J = diag(R^T, I) and the fluid's kinetic energy
 1/2 nu' M_A nu = 1/2 qvel' (J' M_A J) qvel: J' M_A J is added to the joint-space mass matrix.
+
+add_added_mass keeps a record of what it added so that a pipeline that does not rebuild the
+mass matrix before calling the hook again (MuJoCo's mj_forwardSkip / mj_inverseSkip from the
+velocity stage, as finite differences in velocity do) never gets M_A twice.
 """
 
 from ._kernel import kernel
-from .layout import O_F, O_M, O_MA, O_R, O_TAU
+from .layout import N_TRI, O_ACTIVE, O_F, O_M, O_MA, O_R, O_TAU
 
 
 @kernel
@@ -67,3 +71,51 @@ def add_loads(O, q, d0, wd0, wd1):
         q[d0 + 5] += O[O_M + 2]
     q[wd0] += O[O_TAU]
     q[wd1] += O[O_TAU + 1]
+
+
+@kernel
+def add_added_mass(O, M, adr, rec, out):
+    """Adds J' M_A J of breakdown O to the free joint's 21 entries of the joint-space mass matrix
+    M (their addresses in adr, lower triangle row-major; out: 21 floats of scratch). rec (2
+    N_TRI + 1 floats, layout U_M_RIGID, U_M_ADDED, U_M_LIVE) keeps the entries before and after
+    the addition: when M still holds that addition bit for bit, M was not rebuilt since, and its
+    entries are put back to the rigid ones before the new M_A goes in. Returns 1 when M changed
+    (the caller refactors it), else 0."""
+    changed = 0
+    if rec[2 * N_TRI] > 0.0:
+        same = True
+        for k in range(N_TRI):
+            if M[int(adr[k])] != rec[N_TRI + k]:
+                same = False
+                break
+        if same:  # not rebuilt: the previous M_A is still in
+            for k in range(N_TRI):
+                M[int(adr[k])] = rec[k]
+            changed = 1
+    if O[O_ACTIVE] > 0.0:  # (a NaN is not > 0 either)
+        free_joint_mass(O[O_R:O_R + 9], O, out)
+        for k in range(N_TRI):
+            a = int(adr[k])
+            rec[k] = M[a]
+            M[a] += out[k]
+            rec[N_TRI + k] = M[a]
+        rec[2 * N_TRI] = 1.0
+        changed = 1
+    else:
+        rec[2 * N_TRI] = 0.0
+    return changed
+
+
+@kernel
+def free_joint_entry(rowadr, rownnz, colind, d0, i, j):
+    """Returns the address in a CSR lower triangle (MuJoCo's M_rowadr, M_rownnz, M_colind) of
+    entry (d0 + i, d0 + j), j <= i, or -1 if the row does not hold that column. A free joint's
+    dofs lead their tree, so row d0 + i holds columns d0 .. d0 + i: entry j is tried first."""
+    a = rowadr[d0 + i]
+    nnz = rownnz[d0 + i]
+    if j < nnz and colind[a + j] == d0 + j:
+        return a + j
+    for k in range(nnz):
+        if colind[a + k] == d0 + j:
+            return a + k
+    return -1

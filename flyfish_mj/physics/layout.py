@@ -14,6 +14,11 @@ and the added mass the adaptor puts into MuJoCo's mass matrix. The scratch W is 
 regions whose sizes depend on the hull's strip count n (SCRATCH; region offsets per n with
 scratch.at in the kernel, Scratch.offset here).
 
+USERDATA is what the passive hook keeps in each MjData's userdata (the state, the breakdown, the
+record of the added mass it put into MuJoCo's mass matrix), the scratch W after it. C starts with
+MAGIC and SIGNATURE (a hash of every declaration here): what the hook recognises its own models
+by, so a model built with other slots is never read with these.
+
 Units: SI; "-" dimensionless; "id" an index stored as a float (-1: none); "count"; "code" an
 enumeration; "switch" 0 or 1.
 """
@@ -151,6 +156,9 @@ OUT = Layout("O", [
 
 # ---- constants C: fixed scalars --------------------------------------------------------------------
 CONST = Layout("C", [
+    # what makes a model's numeric block this kernel's (sim/native.py checks both every call)
+    ("C_MAGIC", 1, "code", "MAGIC: the block is flyfish_mj's fluid constants"),
+    ("C_LAYOUT", 1, "code", "SIGNATURE of this declaration: the block was built with these slots"),
     ("C_RHO_AIR", 1, "kg/m^3", "air density"),
     ("C_RHO_WATER", 1, "kg/m^3", "water density"),
     ("C_NU_WATER", 1, "m^2/s", "water kinematic viscosity"),
@@ -221,27 +229,6 @@ CONST = Layout("C", [
     ("C_WAVE_SLOPE", 1, "-", "sum a k: the bound on |grad eta|"),
     ("C_LOGWIND", WI_COLS, "m, m/s", "the log-profile wind over the sea (waves.WI_* layout)"),
     ("C_PORT_POS", 3, "m", "the pressure port, body frame"),
-    # the adaptor's MjModel addresses (written by sim/callback.py; -1 where absent)
-    ("C_ROOT_BODY", 1, "id", "the root body"),
-    ("C_ROOT_DOF", 1, "id", "the free joint's first dof (-1: welded to the world)"),
-    ("C_WING_QPOS", 2, "id", "the wing hinges' qpos addresses"),
-    ("C_WING_DOF", 2, "id", "the wing hinges' dof addresses"),
-    ("C_PELVIC_QPOS", 2, "id", "the pelvic hinges' qpos addresses"),
-    ("C_PROP_ACT", 1, "id", "the propeller actuator"),
-    ("C_M_ADR", 21, "id", "CSR addresses of the free joint's 6x6 lower triangle in MjData.M"),
-    # the native adaptor's view of MjData (sim/native.py writes them when it installs): 8-byte word
-    # indices of MjData's pointers and of its time, and the address of mj_factorM in this process
-    ("C_DW_QPOS", 1, "id", "word of MjData.qpos"),
-    ("C_DW_QVEL", 1, "id", "word of MjData.qvel"),
-    ("C_DW_CTRL", 1, "id", "word of MjData.ctrl"),
-    ("C_DW_XPOS", 1, "id", "word of MjData.xpos"),
-    ("C_DW_XMAT", 1, "id", "word of MjData.xmat"),
-    ("C_DW_COM", 1, "id", "word of MjData.subtree_com"),
-    ("C_DW_QFRC", 1, "id", "word of MjData.qfrc_passive"),
-    ("C_DW_M", 1, "id", "word of MjData.M"),
-    ("C_DW_USERDATA", 1, "id", "word of MjData.userdata"),
-    ("C_DW_TIME", 1, "id", "word of MjData.time"),
-    ("C_FACTOR_FN", 1, "id", "address of mj_factorM in this process"),
     ("C_N_TOTAL", 1, "count", "len(C)"),
 ])
 
@@ -324,6 +311,7 @@ class Scratch:
             a += r.per_strip
             b += r.fixed
         self._end = (a, b)
+        self.end = (a, b)
 
     def indices(self) -> dict[str, tuple[int, int]]:
         """Returns {region name: (strips, floats)} (the offset's coefficients)."""
@@ -346,16 +334,28 @@ SCRATCH = Scratch([
     ("W_MA", 0, N_TRI, "M_A being summed (added_mass.added_mass_loads), body frame, lower triangle"),
     ("W_MA_RATE", 0, N_TRI, "the rate of M_A's growing part (the momentum-form entry load)"),
     ("W_JOINT_MASS", 0, N_TRI, "J' M_A J: the free joint's block the adaptor adds to MjData.M"),
+    ("W_M_ADR", 0, N_TRI, "the addresses of that block's entries in MjData.M (the adaptor's)"),
     ("W_WAVE_CS", 0, 2 * MAX_COMPONENTS, "cos and sin of each wave component's phase at a point (waves.sample)"),
     ("W_WAVE_STRIPS", POINT.size, 0, "the sea at each hull strip (POINT rows)"),
     ("W_WAVE_FINS", 0, N_FIN_POINTS * POINT.size, "the sea at each fin point (POINT rows)"),
 ])
 
+# ---- MjData.userdata: what the passive hook keeps per MjData ------------------------------------------
+USERDATA = Layout("U", [
+    ("U_S", STATE.size, "-", "the kernel's state S of the latest evaluation (STATE)"),
+    ("U_O", OUT.size, "-", "its breakdown O (OUT)"),
+    ("U_M_RIGID", N_TRI, "kg, kg m, kg m^2", "the free joint's 21 entries of MjData.M as MuJoCo made them, "
+     "before the hook added M_A"),
+    ("U_M_ADDED", N_TRI, "kg, kg m, kg m^2", "the same entries right after the addition"),
+    ("U_M_LIVE", 1, "switch", "1 while MjData.M holds that addition (M not rebuilt since)"),
+])  # then the scratch W (SCRATCH), from USERDATA.size
+
 # ---- the module-level names the kernel reads -----------------------------------------------------
-for _layout in (STATE, OUT, CONST, STRIP, FIN, POINT):
+for _layout in (STATE, OUT, CONST, STRIP, FIN, POINT, USERDATA):
     globals().update(_layout.indices())
 globals().update(SCRATCH.indices())
 del _layout
+W_END = SCRATCH.end  # (strips, floats) of W's length: scratch.at(W_END, n) floats
 
 N_STATE = STATE.size
 N_OUT = OUT.size
@@ -365,6 +365,26 @@ N_FIXED = CONST.size
 ST_COLS = STRIP.size
 FN_COLS = FIN.size
 PT_COLS = POINT.size
+U_W = USERDATA.size  # the scratch W's first float in MjData.userdata
+
+
+def userdata_size(n_strips: int) -> int:
+    """Returns the MjData.userdata floats the hook needs for a hull of n_strips strips."""
+    return U_W + SCRATCH.size(n_strips)
+
+
+def _signature() -> int:
+    """Returns a 48-bit hash of every declaration above (slot names and sizes, the scratch regions):
+    models built with other slots do not carry it."""
+    import hashlib
+
+    parts = [f"{lay.array}:{s.name}:{s.size}" for lay in (STATE, OUT, CONST, STRIP, FIN, POINT, USERDATA) for s in lay]
+    parts += [f"W:{r.name}:{r.per_strip}:{r.fixed}" for r in SCRATCH.regions]
+    return int(hashlib.sha256(";".join(parts).encode()).hexdigest()[:12], 16)
+
+
+MAGIC = float(int.from_bytes(b"flyfsh", "big"))  # 48 bits, exact in a double: no other model's number by accident
+SIGNATURE = float(_signature())
 
 
 def _check() -> None:

@@ -1,41 +1,54 @@
 """The mjcb_passive adaptor: MjData -> the kernel's state -> physics.loads.robot_loads ->
 qfrc_passive, and the added mass into MuJoCo's joint-space mass matrix.
 
-Every run's constants (physics.constants.build_constants) live in the compiled model, in the
-numeric block FLUID_NUMERIC (with the model's addresses the adaptor writes after compiling), and
-every MjData's kernel state, breakdown and scratch live in its userdata (USERDATA_SIZE floats:
-S, then O, then W). So one callback serves every MjData of a model — the simulation's, the
-observers' synchronised copy, a rollout thread's — and `loads(data)` is that data's breakdown
+A model is the adaptor's when it carries the run's constants (physics.constants.build_constants)
+in a numeric block that starts with layout.MAGIC and the layout's SIGNATURE (sim.model.load_spec
+adds FLUID_NUMERIC) and the objects the adaptor reads in a tuple (FLUID_OBJECTS: root body, free
+joint, hinges, propeller actuator, ids resolved by MuJoCo's compiler). Nothing is written into the
+model after it is compiled, so a copy or a pickled model is complete. Every MjData's kernel
+state, breakdown, added-mass record and scratch live in its userdata (layout.USERDATA, then the
+scratch W): one hook serves every MjData of a model — the simulation's, the observers'
+synchronised copy, a rollout thread's — and `loads(data)` is that data's breakdown
 (physics.breakdown) of its latest evaluation.
 
 What it writes (docs/physics.md, Added mass): the body-frame force R F into the free joint's
 translation dofs, the body-frame moment into its rotation dofs, the hinge torques into the wing
 dofs; J' M_A J (J = diag(R^T, I)) into the free joint's block of MjData.M, then mj_factorM, so
-that the acceleration, the constraint solver and the integrator see the added mass. A robot
-welded to the world (the wind-tunnel mount) has no root dofs: it takes only its hinge torques;
-the rig that holds it applies the rest (studies/rigs.py).
+that the acceleration, the constraint solver and the integrator see the added mass. The entries
+of M before and after the addition are kept in userdata: where MuJoCo did not rebuild M before
+calling the hook again (mj_forwardSkip / mj_inverseSkip from mjSTAGE_POS, as mjd_transitionFD and
+mjd_inverseFD do for velocity differences) M still holds them bit for bit, and the old M_A is
+taken out before the new one goes in (physics.joint_space.add_added_mass). A robot welded to the
+world (the wind-tunnel mount) has no root dofs: it takes only its hinge torques; the rig that
+holds it applies the rest (studies/rigs.py).
+
+Two kernels, the same floats: "native" (sim/native.py, the numba-compiled hook installed once per
+process, thread-safe, serving every model that carries the constants) and "python" (this module's
+FluidCallback as the hook: the reference, one run at a time, serving the model it was made for).
 """
 
 from __future__ import annotations
 
 import sys
+import threading
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from ..physics import layout as L
-from ..physics.constants import N_STRIPS, build_constants
-from ..physics.joint_space import add_loads, free_joint_mass
+from ..physics.constants import build_constants
+from ..physics.joint_space import add_added_mass, add_loads, free_joint_entry
 from ..physics.loads import RobotConstants, robot_loads, workspace_size
 from . import native
-from .model import FLUID_NUMERIC, PRESSURE_SITE, Indices, indices
+from .model import FLUID_NUMERIC, OBJECTS, PRESSURE_SITE, USERDATA_SIZE, indices
 
-USERDATA_S = 0
-USERDATA_O = L.N_STATE
-USERDATA_W = L.N_STATE + L.N_OUT
-USERDATA_SIZE = USERDATA_W + workspace_size(N_STRIPS)
+USERDATA_S = L.U_S
+USERDATA_O = L.U_O
+USERDATA_W = L.U_W
 
-__all__ = ["FluidCallback", "loads_for_model", "robot_constants_of_spec", "USERDATA_SIZE"]
+__all__ = ["FluidCallback", "loads_for_model", "robot_constants_of_spec", "fluid_block", "objects", "bare_model",
+           "USERDATA_SIZE"]
 
 
 def robot_constants_of_spec(spec: mujoco.MjSpec, mass: float) -> RobotConstants:
@@ -52,80 +65,136 @@ def robot_constants_of_spec(spec: mujoco.MjSpec, mass: float) -> RobotConstants:
     )
 
 
+def fluid_block(model: mujoco.MjModel) -> tuple[int, int] | None:
+    """Returns (address, size) in model.numeric_data of the fluid constants the hook reads (the
+    first numeric block that starts with MAGIC and this layout's SIGNATURE and has the size it
+    declares), or None. Raises ValueError for a block with MAGIC and another layout (a model
+    built by another version of flyfish_mj)."""
+    for k in range(model.nnumeric):
+        adr, size = int(model.numeric_adr[k]), int(model.numeric_size[k])
+        if size < L.N_FIXED or model.numeric_data[adr + L.C_MAGIC] != L.MAGIC:
+            continue
+        if model.numeric_data[adr + L.C_LAYOUT] != L.SIGNATURE or model.numeric_data[adr + L.C_N_TOTAL] != size:
+            raise ValueError("the model's fluid constants were built by another version of flyfish_mj (another "
+                             "slot layout): compile it again (sim.model.load_spec)")
+        return adr, size
+    return None
+
+
+@dataclass(frozen=True)
+class Objects:
+    """What the hook reads of a model, from its FLUID_OBJECTS tuple (ids the compiler resolved)."""
+
+    root_body: int
+    root_dof: int  # -1: the robot is welded to the world
+    wing_qpos: tuple[int, int]
+    wing_dof: tuple[int, int]
+    pelvic_qpos: tuple[int, int]
+    propeller_act: int
+    m_adr: tuple[int, ...]  # the free joint's 21 entries of MjData.M (lower triangle row-major); () welded
+
+    def as_array(self) -> np.ndarray:
+        """Returns (root body, root dof, wing qpos x2, wing dofs x2, pelvic qpos x2, propeller) as int64."""
+        return np.array((self.root_body, self.root_dof) + self.wing_qpos + self.wing_dof + self.pelvic_qpos
+                        + (self.propeller_act,), dtype=np.int64)
+
+
+_KINDS = {"body": int(mujoco.mjtObj.mjOBJ_BODY), "joint": int(mujoco.mjtObj.mjOBJ_JOINT),
+          "actuator": int(mujoco.mjtObj.mjOBJ_ACTUATOR)}
+
+
+def objects(model: mujoco.MjModel) -> Objects | None:
+    """Returns the model's Objects as the compiled hook finds them (sim/native.py), or None."""
+    n = len(OBJECTS)
+    want = [_KINDS[k] for k, _ in OBJECTS]
+    for k in range(model.ntuple):
+        a, size = int(model.tuple_adr[k]), int(model.tuple_size[k])
+        if size != n or model.tuple_objprm[a] != L.MAGIC:
+            continue
+        typ = [int(t) for t in model.tuple_objtype[a:a + n]]
+        oid = [int(i) for i in model.tuple_objid[a:a + n]]
+        if any(t != w and not (i == 1 and t == _KINDS["body"]) for i, (t, w) in enumerate(zip(typ, want))):
+            continue
+        qadr, dadr = model.jnt_qposadr, model.jnt_dofadr
+        d0 = int(dadr[oid[1]]) if typ[1] == _KINDS["joint"] else -1
+        m_adr: tuple[int, ...] = ()
+        if d0 >= 0:
+            m_adr = tuple(free_joint_entry(model.M_rowadr, model.M_rownnz, model.M_colind, d0, i, j)
+                          for i in range(6) for j in range(i + 1))
+            m_adr = tuple(int(a) for a in m_adr)
+        return Objects(oid[0], d0, (int(qadr[oid[2]]), int(qadr[oid[3]])), (int(dadr[oid[2]]), int(dadr[oid[3]])),
+                       (int(qadr[oid[4]]), int(qadr[oid[5]])), oid[6], m_adr)
+    return None
+
+
+def bare_model(model: mujoco.MjModel) -> mujoco.MjModel:
+    """Returns a copy of a flyfish model that the passive hook leaves alone (its objects tuple
+    unmarked): stepped, it gets exactly MuJoCo's own passive forces, whatever hook is installed.
+    The per-model way to run without the fluid loads (the hook itself is never switched off)."""
+    import copy
+
+    bare = copy.copy(model)
+    for k in range(bare.ntuple):
+        a = int(bare.tuple_adr[k])
+        if bare.tuple_size[k] == len(OBJECTS) and bare.tuple_objprm[a] == L.MAGIC:
+            bare.tuple_objprm[a] = 0.0
+    return bare
+
+
+def _require(model: mujoco.MjModel) -> tuple[tuple[int, int], Objects]:
+    """Returns the model's fluid block and Objects; raises ValueError where it is not a flyfish model."""
+    block = fluid_block(model)
+    ob = objects(model)
+    if block is None or ob is None:
+        raise ValueError(f"the model carries no flyfish_mj fluid constants ('{FLUID_NUMERIC}' numeric block and its "
+                         "objects tuple): build it with flyfish_mj.sim.model.load_spec / load_model")
+    return block, ob
+
+
 def loads_for_model(params, model: mujoco.MjModel) -> list[float]:
-    """Returns the run's constants C for a compiled model, with the model's addresses.
+    """Returns the run's constants C for a compiled model.
 
     params given: built from them and the model (its mass, where the propeller and pelvic fins
-    sit) and written into the model's numeric block too, so every path reads the same numbers;
-    params None: the model's numeric block as sim.model.load_spec wrote it.
+    sit) and written into the model's fluid block too, so every path reads the same numbers (the
+    block must have their size: compile the model from the same params); params None: the
+    model's fluid block as sim.model.load_spec wrote it.
     """
-    nid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, FLUID_NUMERIC)
-    ix = indices(model)
+    block = fluid_block(model)
     if params is None:
-        if nid < 0:
+        if block is None:
             raise ValueError(f"model has no '{FLUID_NUMERIC}' numeric block: pass the run's params")
-        write_addresses(model)
-        adr, size = int(model.numeric_adr[nid]), int(model.numeric_size[nid])
+        adr, size = block
         return model.numeric_data[adr:adr + size].tolist()
+    ix = indices(model)
     site = model.site_pos[ix.propeller_site]
     pelvic = model.body("pelvic_left").pos
     robot = RobotConstants(float(model.body_subtreemass[ix.root_body]),
                            tuple(float(v) for v in site), tuple(float(v) for v in pelvic),
                            tuple(float(v) for v in model.site_pos[ix.pressure_site]))
     C = build_constants(params, robot)
-    _addresses(model, ix, C)
-    if nid >= 0:
-        adr, size = int(model.numeric_adr[nid]), int(model.numeric_size[nid])
+    if block is not None:
+        adr, size = block
         if size != len(C):
             raise ValueError(f"the model's fluid constants have {size} numbers, these params {len(C)}: "
                              "compile the model from the same params (sim.model.load_spec)")
-        keep = model.numeric_data[adr + L.C_DW_QPOS:adr + L.C_N_TOTAL].copy()  # the native adaptor's slots
         model.numeric_data[adr:adr + size] = C
-        model.numeric_data[adr + L.C_DW_QPOS:adr + L.C_N_TOTAL] = keep
     return C
 
 
-def _addresses(model: mujoco.MjModel, ix: Indices, C) -> None:
-    """Writes the model's addresses the adaptor uses into C (a list or the numeric block)."""
-    C[L.C_ROOT_BODY] = ix.root_body
-    C[L.C_ROOT_DOF] = ix.root_dof
-    C[L.C_WING_QPOS], C[L.C_WING_QPOS + 1] = ix.wing_qpos
-    C[L.C_WING_DOF], C[L.C_WING_DOF + 1] = ix.wing_dof
-    C[L.C_PELVIC_QPOS], C[L.C_PELVIC_QPOS + 1] = ix.pelvic_qpos
-    C[L.C_PROP_ACT] = ix.propeller_act
-    k = 0
-    for i in range(6):
-        for j in range(i + 1):
-            if ix.root_dof >= 0:
-                row = ix.root_dof + i
-                adr = int(model.M_rowadr[row])
-                cols = list(model.M_colind[adr:adr + model.M_rownnz[row]])
-                C[L.C_M_ADR + k] = adr + cols.index(ix.root_dof + j)
-            else:
-                C[L.C_M_ADR + k] = -1
-            k += 1
-
-
-def write_addresses(model: mujoco.MjModel) -> None:
-    """Writes the adaptor's addresses into the model's numeric block (idempotent)."""
-    nid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, FLUID_NUMERIC)
-    adr = int(model.numeric_adr[nid])
-    view = model.numeric_data[adr:adr + L.N_FIXED]
-    _addresses(model, indices(model), view)
-
-
 class FluidCallback:
-    """Context manager installing the fluid loads as MuJoCo's mjcb_passive for one model.
+    """Context manager installing the fluid loads for one model (MuJoCo's mjcb_passive).
 
-    MuJoCo's hook is global: with the native kernel every installed FluidCallback shares the one
-    compiled callback (it reads each model's own constants), so several runs can live in one
-    process; a Python-kernel callback must be the only one (entering another raises RuntimeError).
-    It serves every MjData of `model`. `data`, if given, is the run's own MjData (`last` is its
-    breakdown).
+    kernel "native": entering installs the compiled hook once per process (sim/native.py) and it
+    stays: it serves every model that carries the fluid constants, in any thread, so any number
+    of runs can be alive at once. kernel "python": this object is the hook while it is entered,
+    serving only `model`; MuJoCo's hook is one global, so it must be the only flyfish_mj run
+    alive (entering it beside another raises RuntimeError) and it is put back on exit.
+    `data`, if given, is the run's own MjData (`last` is its breakdown).
     """
 
-    _active: "FluidCallback | None" = None
-    _installed: list = []  # every FluidCallback installed now (several only with the native kernel)
+    _lock = threading.Lock()
+    _live = {"native": 0, "python": 0}  # entered callbacks per kernel
+    flyfish_mj_python_hook = True  # what sim.model.python_hook_lifted knows it by, as MuJoCo's hook
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData | None = None, constants=None,
                  kernel: str = "python"):
@@ -136,24 +205,32 @@ class FluidCallback:
             kernel = "python"
         self.kernel = kernel
         self._native = None
-        if model.nuserdata < USERDATA_SIZE:
-            raise ValueError(f"model needs nuserdata >= {USERDATA_SIZE} (sim.model.load_spec sets it)")
+        (adr, size), ob = _require(model)
+        need = L.userdata_size(int(model.numeric_data[adr + L.C_N_STRIPS]))
+        if model.nuserdata < need:
+            raise ValueError(f"model needs nuserdata >= {need} (sim.model.load_spec sets it)")
         self.model = model
         self.data = data
-        self.C = constants if constants is not None else loads_for_model(None, model)  # read, never written
+        self._block = model.numeric_data[adr:adr + size]  # a view: what the compiled hook reads
+        if constants is not None and len(constants) != size:
+            raise ValueError(f"constants have {len(constants)} numbers, the model's fluid block {size}")
+        self.C = constants if constants is not None else self._block.tolist()  # read, never written
+        self.objects = ob
         self.calls = 0
+        self._entered = False
+        self._previous = None
         self._S = [0.0] * L.N_STATE
         self._O = [0.0] * L.N_OUT
         self._W = [0.0] * workspace_size(int(self.C[L.C_N_STRIPS]))
-        self._mq = [0.0] * 21
-        self._madr = [int(a) for a in self.C[L.C_M_ADR:L.C_M_ADR + 21]]
-        C = self.C
-        self._b = int(C[L.C_ROOT_BODY])
-        self._d0 = int(C[L.C_ROOT_DOF])
-        self._wq = (int(C[L.C_WING_QPOS]), int(C[L.C_WING_QPOS + 1]))
-        self._wd = (int(C[L.C_WING_DOF]), int(C[L.C_WING_DOF + 1]))
-        self._pq = (int(C[L.C_PELVIC_QPOS]), int(C[L.C_PELVIC_QPOS + 1]))
-        self._act = int(C[L.C_PROP_ACT])
+        self._mq = [0.0] * L.N_TRI
+        self._madr = list(ob.m_adr)
+        self._ix = ob.as_array()
+        self._b = ob.root_body
+        self._d0 = ob.root_dof
+        self._wq = ob.wing_qpos
+        self._wd = ob.wing_dof
+        self._pq = ob.pelvic_qpos
+        self._act = ob.propeller_act
 
     # -- the state the kernel reads ------------------------------------------------------------
     def _state(self, data: mujoco.MjData) -> list[float]:
@@ -202,12 +279,7 @@ class FluidCallback:
         O = self._evaluate(data)
         d0 = self._d0
         add_loads(O, data.qfrc_passive, d0, self._wd[0], self._wd[1])
-        if d0 >= 0 and O[L.O_ACTIVE] > 0.0:
-            mq = self._mq
-            free_joint_mass(O[L.O_R:L.O_R + 9], O, mq)
-            M = data.M
-            for k, a in enumerate(self._madr):
-                M[a] += mq[k]
+        if d0 >= 0 and add_added_mass(O, data.M, self._madr, data.userdata[L.U_M_RIGID:L.U_M_LIVE + 1], self._mq):
             mujoco.mj_factorM(model, data)
 
     # -- reading the loads -------------------------------------------------------------------------
@@ -227,7 +299,8 @@ class FluidCallback:
         kinematics must be current (mj_kinematics/mj_comPos or mj_forward)."""
         data = self.data if data is None else data
         if self._native is not None:
-            self._native.evaluate(self.model._address, data._address)
+            self._native.evaluate(self._block, data.userdata, data.xpos, data.xmat, data.subtree_com, data.qpos,
+                                  data.qvel, data.ctrl, data.time, self._ix)
             O = self.loads(data).tolist()
         else:
             O = self._evaluate(data)
@@ -236,31 +309,43 @@ class FluidCallback:
         out[:] = O
         return out
 
+    # -- installing -----------------------------------------------------------------------------------
+    @classmethod
+    def live(cls) -> dict[str, int]:
+        """Returns how many FluidCallbacks of each kernel are entered now."""
+        with cls._lock:
+            return dict(cls._live)
+
     def __enter__(self) -> "FluidCallback":
-        # MuJoCo's hook is one global: the compiled callback serves every model that carries its
-        # constants, so native callbacks share it (counted); a Python one owns it alone
-        active = FluidCallback._installed
-        if self.kernel == "native":
-            if any(cb.kernel != "native" for cb in active):
-                raise RuntimeError("a Python-kernel FluidCallback is installed: MuJoCo's mjcb_passive is global")
-            native.install(self.model)
-            self._native = native.compiled(self.model)
-            if not active:
-                mujoco.set_mjcb_passive(self._native.passive.ctypes)
-        else:
-            if active:
-                raise RuntimeError("a FluidCallback is already installed (MuJoCo's mjcb_passive is global; "
-                                   "several runs at once need the native kernel)")
-            mujoco.set_mjcb_passive(self)
-        active.append(self)
-        FluidCallback._active = self
+        with FluidCallback._lock:
+            live = FluidCallback._live
+            if self._entered:
+                raise RuntimeError("this FluidCallback is already installed")
+            if self.kernel == "native":
+                if live["python"]:
+                    raise RuntimeError("a Python-kernel FluidCallback is installed: MuJoCo's mjcb_passive is global")
+                native.install()
+                self._native = native.compiled()
+            else:
+                if live["python"] or live["native"]:
+                    raise RuntimeError("a FluidCallback is already installed (MuJoCo's mjcb_passive is global; "
+                                       "several runs at once need the native kernel)")
+                current = mujoco.get_mjcb_passive()
+                if current is not None and not native.installed():
+                    raise native.HookTaken("MuJoCo's mjcb_passive already holds another function; the Python "
+                                           "kernel needs it: remove it with mujoco.set_mjcb_passive(None)")
+                mujoco.set_mjcb_passive(self)
+            live[self.kernel] += 1
+            self._entered = True
         return self
 
     def __exit__(self, *exc) -> None:
-        active = FluidCallback._installed
-        if self in active:
-            active.remove(self)
-        if not active:
-            mujoco.set_mjcb_passive(None)
-        FluidCallback._active = active[-1] if active else None
-        self._native = None
+        with FluidCallback._lock:
+            if not self._entered:
+                return
+            self._entered = False
+            FluidCallback._live[self.kernel] -= 1
+            self._native = None
+            if self.kernel == "python":
+                mujoco.set_mjcb_passive(None)
+                native.restore()  # the compiled hook, where this process had it installed

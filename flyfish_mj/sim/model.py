@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 from dataclasses import dataclass
@@ -13,7 +14,7 @@ import numpy as np
 from ..physics import geometry as geo
 from ..physics import layout as L
 from ..physics.constants import N_STRIPS, build_constants
-from ..physics.loads import RobotConstants, workspace_size
+from ..physics.loads import RobotConstants
 from ..physics.soft_actuator import actuator_params
 from ..errors import ConfigError
 from ..params import Params
@@ -53,13 +54,20 @@ IMU_SITE = "imu"
 PRESSURE_SITE = "pressure_port"
 SENSORS = ("imu_accel", "imu_gyro", "imu_quat", "pressure_port")
 FLUID_NUMERIC = "flyfish_fluid"  # numeric block holding the run's fluid constants (physics/constants.py)
+# the objects the passive hook reads, resolved by MuJoCo's compiler into a custom tuple (its ids):
+# the root body, the free joint (the root body again where the robot is welded to the world), the
+# wings' and pelvic fins' hinges, the propeller actuator; its first prm is layout.MAGIC
+FLUID_OBJECTS = "flyfish_objects"
+OBJECTS = (("body", ROOT_BODY), ("joint", ROOT_JOINT), ("joint", WING_JOINTS[0]), ("joint", WING_JOINTS[1]),
+           ("joint", PELVIC_JOINTS[0]), ("joint", PELVIC_JOINTS[1]), ("actuator", PROPELLER_ACTUATOR))
 WATER_GEOM = "water_surface"  # the still-water plane (scene.xml)
 WAVES_HFIELD = "water_waves"  # in waves: the height field (and its geom) the video redraws every frame
 WAVES_GRID = (121, 241)  # its rows (along y) and columns (along x)
 WAVES_SIZE = (12.0, 6.0)  # m: its half-extents along x and y; video.renderer centres it on the robot
 WAVES_SPECULAR, WAVES_SHININESS, WAVES_CHECKER_M = 0.8, 0.7, 2.0  # its look: highlights, 2 m checkers
-# every MjData's userdata: the kernel's state S, breakdown O and scratch W (sim/callback.py)
-USERDATA_SIZE = L.N_STATE + L.N_OUT + workspace_size(N_STRIPS)
+# every MjData's userdata: the kernel's state S, breakdown O, the added mass' record and the
+# scratch W (physics/layout.py USERDATA)
+USERDATA_SIZE = L.userdata_size(N_STRIPS)
 INTEGRATORS = {"rk4": mujoco.mjtIntegrator.mjINT_RK4, "euler": mujoco.mjtIntegrator.mjINT_EULER,
                "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
 MOVING_BODIES = (
@@ -182,34 +190,55 @@ def spec_mass(spec: mujoco.MjSpec) -> float:
 
 
 def _add_fluid(spec: mujoco.MjSpec, params: Params) -> None:
-    """Adds the fluid constants (numeric FLUID_NUMERIC) and every MjData's userdata room."""
+    """Adds the fluid constants (numeric FLUID_NUMERIC), the objects the hook reads (tuple
+    FLUID_OBJECTS, resolved by the compiler) and every MjData's userdata room."""
     site = spec.site(PROPELLER_SITE).pos
     pelvic = spec.body(PELVIC_JOINTS[0]).pos
     robot = RobotConstants(mass=spec_mass(spec), propeller_pos=tuple(float(v) for v in site),
                            pelvic_pos=tuple(float(v) for v in pelvic),
                            pressure_port_pos=tuple(float(v) for v in spec.site(PRESSURE_SITE).pos))
     spec.add_numeric(name=FLUID_NUMERIC, data=build_constants(params, robot))
+    kinds = {"body": mujoco.mjtObj.mjOBJ_BODY, "joint": mujoco.mjtObj.mjOBJ_JOINT,
+             "actuator": mujoco.mjtObj.mjOBJ_ACTUATOR}
+    objects = [(kind, name) if kind != "joint" or spec.joint(name) is not None else ("body", ROOT_BODY)
+               for kind, name in OBJECTS]  # a welded robot has no free joint
+    tup = spec.add_tuple(name=FLUID_OBJECTS)
+    tup.objtype = [kinds[k] for k, _ in objects]
+    tup.objname = [n for _, n in objects]
+    tup.objprm = [L.MAGIC] + [0.0] * (len(objects) - 1)
     spec.nuserdata = USERDATA_SIZE
 
 
 def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
     """Returns the compiled model of a spec from load_spec.
 
-    MuJoCo's compiler runs the new model's physics (it computes its constants), and an installed
-    mjcb_passive (another run's FluidCallback) would be called on a model it was not installed
-    for: the native kernel would read addresses never written (a segmentation fault). The hook is
-    taken off while compiling and put back.
+    MuJoCo's compiler steps the new model once (its test of the forward dynamics, on an MjData it
+    then deletes). The native passive hook is left installed: it serves only models that carry
+    the fluid constants, and a compile in one thread changes nothing another thread's run gets.
+    A Python-kernel hook (sim.kernel = "python") cannot be called by MuJoCo while it compiles: it
+    is lifted for that moment (python_hook_lifted), which is why the Python reference runs one
+    run at a time.
     """
+    with python_hook_lifted():
+        try:
+            return spec.compile()
+        except ValueError as exc:  # pragma: no cover - the shipped model compiles
+            raise ConfigError(f"model {spec.modelname} does not compile: {exc}") from None
+
+
+@contextlib.contextmanager
+def python_hook_lifted():
+    """Lifts a Python-kernel FluidCallback from mjcb_passive while the block runs (MuJoCo calls
+    the hook while it compiles and cannot call Python then); any other hook stays."""
     hook = mujoco.get_mjcb_passive()
-    if hook is not None:
-        mujoco.set_mjcb_passive(None)
+    if not getattr(hook, "flyfish_mj_python_hook", False):  # (sim.callback.FluidCallback marks itself)
+        yield
+        return
+    mujoco.set_mjcb_passive(None)
     try:
-        return spec.compile()
-    except ValueError as exc:  # pragma: no cover - the shipped model compiles
-        raise ConfigError(f"model {spec.modelname} does not compile: {exc}") from None
+        yield
     finally:
-        if hook is not None:
-            mujoco.set_mjcb_passive(hook)
+        mujoco.set_mjcb_passive(hook)
 
 
 def load_model(params: Params, scene: str | Path | None = None, edit=None) -> mujoco.MjModel:

@@ -1,21 +1,30 @@
 """The fluid kernel compiled: numba turns the same physics source (physics/, every function the
-kernel marks) into a C callback that MuJoCo calls as mjcb_passive, with no Python in the step.
+kernel marks) into a C function that MuJoCo calls as mjcb_passive, with no Python in the step.
 
-How it reads MuJoCo: the callback gets (const mjModel*, mjData*). The run's constants C are the
-model's first numeric block (sim.model.FLUID_NUMERIC); their slots C_DW_* hold the 8-byte word
-index of every MjData pointer it needs and C_FACTOR_FN the address of mj_factorM in this process,
-written by `install` (found by searching the structs for the arrays' addresses, so nothing
-depends on a header). Each MjData's userdata holds its state, breakdown and scratch. Nothing
-global but read-only code: one compiled function serves every model, MjData and thread.
+How it reads MuJoCo: the hook gets (const mjModel*, mjData*) and reads their fields at the byte
+offsets MuJoCo's headers give (sim/mjabi.py: mujoco.introspect's declarations as ctypes
+Structures, checked against the library once per process), compiled in as constants. It takes a
+model as its own only when one of the model's numeric blocks starts with layout.MAGIC and this
+layout's SIGNATURE and has the size it declares, and one of its tuples (sim.model.FLUID_OBJECTS,
+first prm MAGIC) names the objects it reads with the ids MuJoCo's compiler resolved; every
+other model gets exactly MuJoCo's own passive forces. Everything it reads is in the model or
+MjData: the constants and objects in the model (written by the compiler: a copied, pickled or
+spawned model is complete), the state, breakdown, added-mass record and scratch in each MjData's
+userdata. mj_factorM is called by name; `compiled()` binds that name to the library the mujoco
+package loaded (llvmlite's symbol table), so the cached object code links in every process.
 
-Compiled code is cached (numba) in a folder keyed on the MuJoCo version, the model word index
-and a hash of the kernel's sources: `cache_dir()`; FLYFISH_MJ_CACHE overrides it. A read-only
-or missing folder falls back to a private temporary one (then every process compiles, ~20 s).
+`install()` puts the hook in MuJoCo once per process and leaves it there: nothing switches it
+off, so compiling models (MuJoCo's compiler steps a new model once) or building runs in one
+thread never changes what a run in another thread gets, and mujoco.rollout's threads call it
+like any other C hook. A foreign mjcb_passive already installed is an error, not replaced.
+
+Compiled code is cached (numba) in a folder keyed on the MuJoCo version, the struct offsets and
+a hash of the kernel's sources: `cache_dir()`; FLYFISH_MJ_CACHE overrides it. A read-only or
+missing folder falls back to a private temporary one (then every process compiles, ~20 s).
 """
 
 from __future__ import annotations
 
-import ctypes
 import hashlib
 import importlib
 import importlib.util
@@ -27,15 +36,18 @@ import threading
 from pathlib import Path
 
 import mujoco
-import numpy as np
 
 from ..physics import _kernel, joint_space, loads  # noqa: F401  (their kernel functions register)
 from ..physics import layout as L
-from .model import FLUID_NUMERIC, USERDATA_SIZE
+from . import mjabi
+from .model import OBJECTS
 
 _LOCK = threading.Lock()
 _COMPILED: dict = {}
-_SEARCH_WORDS = 300_000  # 8-byte words of the structs to search (mjData's solver stats are large)
+_INSTALLED: list[bool] = []  # install() ran in this process
+FACTOR_SYMBOL = "flyfish_mj_factorM"  # the name the compiled code calls mj_factorM by
+_OBJTYPES = {"body": int(mujoco.mjtObj.mjOBJ_BODY), "joint": int(mujoco.mjtObj.mjOBJ_JOINT),
+             "actuator": int(mujoco.mjtObj.mjOBJ_ACTUATOR)}
 
 
 def available() -> bool:
@@ -43,84 +55,16 @@ def available() -> bool:
     return importlib.util.find_spec("numba") is not None
 
 
-def _word_of(obj, arr: np.ndarray) -> int:
-    """Returns the word index, in the struct behind obj, of the pointer to arr's data.
-
-    Reads the struct in chunks of 8 words and stops once the pointer is found: zero-size arrays
-    before a field share its address (and MjData.buffer that of qpos), so the last of the
-    adjacent matches is the field, found a word at a time up to the first word that differs.
-    Every field sought has more than 8 words of the struct after it (mjModel.numeric_data: 56;
-    MjData's fields: ~80), so nothing past the struct is read: chunks of 1024 words, and later a
-    64-word window, read past the end (of MjData, then of mjModel) and could crash where it ended
-    a memory mapping.
-    """
-    target = arr.ctypes.data
-    base = obj._address
-    chunk = 8
-    for start in range(0, _SEARCH_WORDS, chunk):
-        words = np.ctypeslib.as_array((ctypes.c_uint64 * chunk).from_address(base + 8 * start))
-        hits = np.nonzero(words == target)[0]
-        if len(hits):
-            k = start + int(hits[0])
-            # the adjacent matches (fields sharing the address) end at the field: read on a word
-            # at a time, never further than the first word that differs (inside the struct)
-            while ctypes.c_uint64.from_address(base + 8 * (k + 1)).value == target:
-                k += 1
-            return k
-    raise RuntimeError(f"cannot find MuJoCo's {arr.shape} array in its struct (MuJoCo {mujoco.__version__})")
-
-
-_WORDS: dict[str, int] = {}  # MjData's layout is the library's, the same for every model: found once
-_FACTOR_FN: list[int] = []
-
-
-def _data_words(model: mujoco.MjModel) -> dict[str, int]:
-    """Returns the word index of every MjData field the kernel reads, found on a scratch MjData
-    the first time in a process (the struct's layout does not depend on the model)."""
-    if not _WORDS:
-        _WORDS.update(_search_data_words(model))
-    return _WORDS
-
-
-def _search_data_words(model: mujoco.MjModel) -> dict[str, int]:
-    d = mujoco.MjData(model)
-    out = {name: _word_of(d, getattr(d, name)) for name in
-           ("qpos", "qvel", "ctrl", "xpos", "xmat", "subtree_com", "qfrc_passive", "M", "userdata")}
-    d.time = 1234.5678125  # time is a double in the struct before its pointers, found by value
-    dbl = np.ctypeslib.as_array((ctypes.c_double * out["qpos"]).from_address(d._address))
-    hits = np.nonzero(dbl == d.time)[0]
-    if len(hits) != 1:
-        raise RuntimeError("cannot find MjData.time in its struct")
-    out["time"] = int(hits[0])
-    return out
-
-
-def _model_word(model: mujoco.MjModel) -> int:
-    """Returns the word index of mjModel.numeric_data (found once a process, as MjData's)."""
-    if not _MODEL_WORD:
-        _MODEL_WORD.append(_word_of(model, model.numeric_data))
-    return _MODEL_WORD[0]
-
-
-_MODEL_WORD: list[int] = []
-
-
-def _factor_address() -> int:
-    if not _FACTOR_FN:
-        lib = ctypes.CDLL(mujoco.__path__[0] + f"/libmujoco.so.{mujoco.__version__}")
-        _FACTOR_FN.append(ctypes.cast(lib.mj_factorM, ctypes.c_void_p).value)
-    return _FACTOR_FN[0]
-
-
 def _kernel_hash() -> str:
     """Returns a hash of every physics source file (the kernel's functions and the layout and
-    constants they compile in) and of this module."""
+    constants they compile in), of this module and of MuJoCo's struct offsets the hook reads."""
     physics = Path(_kernel.__file__).parent
     files = sorted({sys.modules[f.__module__].__file__ for f in _kernel.KERNEL_FUNCTIONS} | {__file__}
                    | {str(p) for p in physics.glob("*.py")})
     h = hashlib.sha256()
     for f in files:
         h.update(Path(f).read_bytes())
+    h.update(mjabi.signature().encode())
     return h.hexdigest()[:16]
 
 
@@ -131,24 +75,38 @@ def cache_dir() -> Path:
     return Path(base) / f"native-mujoco{mujoco.__version__}-{_kernel_hash()}"
 
 
-_TEMPLATE = '''"""Generated by flyfish_mj.sim.native: the compiled passive callback (do not edit)."""
+_TEMPLATE = '''"""Generated by flyfish_mj.sim.native: the compiled passive hook (do not edit)."""
 import numba
 from numba import types
+from numba.core import cgutils
 from numba.extending import intrinsic
 
 from flyfish_mj.physics import layout as L
-from {pkg}.joint_space import add_loads, free_joint_mass
+from {pkg}.joint_space import add_added_mass, add_loads, free_joint_entry
 from {pkg}.loads import robot_loads
 from {pkg}.scratch import at
 
-W_NUMERIC = {w_numeric}  # word of mjModel.numeric_data
-N_STATE = L.N_STATE
-N_OUT = L.N_OUT
-USERDATA_SIZE = {userdata}
+# MuJoCo's struct layout (sim/mjabi.py: byte offsets of the fields read, from its headers)
+{offsets}
+N_OBJECTS = {n_objects}
+OBJTYPES = {objtypes}  # the tuple's object types (slot 1: the free joint, or the root body when welded)
+OBJ_BODY = {obj_body}
+OBJ_JOINT = {obj_joint}
+MAGIC = {magic!r}
+SIGNATURE = {signature!r}
 
 
 @intrinsic
-def _f64(typingctx, addr):
+def _address(typingctx, ptr):
+    sig = types.int64(types.voidptr)
+
+    def codegen(context, builder, signature, args):
+        return builder.ptrtoint(args[0], context.get_value_type(types.int64))
+    return sig, codegen
+
+
+@intrinsic
+def _f64p(typingctx, addr):
     sig = types.CPointer(types.float64)(types.int64)
 
     def codegen(context, builder, signature, args):
@@ -157,64 +115,107 @@ def _f64(typingctx, addr):
 
 
 @intrinsic
-def _f64v(typingctx, ptr):
-    sig = types.CPointer(types.float64)(types.voidptr)
+def _i32p(typingctx, addr):
+    sig = types.CPointer(types.int32)(types.int64)
 
     def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], context.get_value_type(types.CPointer(types.float64)))
+        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.int32)))
     return sig, codegen
 
 
 @intrinsic
-def _i64(typingctx, ptr):
-    sig = types.CPointer(types.int64)(types.voidptr)
+def _i64(typingctx, addr):
+    """The int64 (mjtSize, or a pointer) at an address."""
+    sig = types.int64(types.int64)
 
     def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], context.get_value_type(types.CPointer(types.int64)))
+        ptr = builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.int64)))
+        return builder.load(ptr)
     return sig, codegen
 
 
 @intrinsic
-def _call2(typingctx, fn, a, b):
-    sig = types.void(types.int64, types.voidptr, types.voidptr)
+def _factor(typingctx, m, d):
+    """Calls mj_factorM(m, d) by the name sim/native.py bound to the loaded library."""
+    sig = types.void(types.voidptr, types.voidptr)
 
     def codegen(context, builder, signature, args):
         import llvmlite.ir as ir
         vp = ir.IntType(8).as_pointer()
-        fnty = ir.FunctionType(ir.VoidType(), [vp, vp])
-        builder.call(builder.inttoptr(args[0], fnty.as_pointer()), [args[1], args[2]])
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), [vp, vp]),
+                                            "{factor_symbol}")
+        builder.call(fn, [args[0], args[1]])
         return context.get_dummy_value()
     return sig, codegen
 
 
 @numba.njit(cache=True, nogil=True)
-def passive_body(m, d, apply):
-    """Fills the state from MjData, runs the kernel and (apply) writes its loads; returns 1 when
-    MjData.M was changed (the caller refactors it)."""
-    mw = numba.carray(_i64(m), (W_NUMERIC + 1,))
-    C0 = numba.carray(_f64(mw[W_NUMERIC]), (L.N_FIXED,))
-    C = numba.carray(_f64(mw[W_NUMERIC]), (int(C0[L.C_N_TOTAL]),))
-    dw = numba.carray(_i64(d), (int(C[L.C_DW_USERDATA]) + 1,))
-    ud = numba.carray(_f64(dw[int(C[L.C_DW_USERDATA])]), (USERDATA_SIZE,))
-    S = ud[0:N_STATE]
-    O = ud[N_STATE:N_STATE + N_OUT]
-    W = ud[N_STATE + N_OUT:]
-    b = int(C[L.C_ROOT_BODY])
-    d0 = int(C[L.C_ROOT_DOF])
-    xpos = numba.carray(_f64(dw[int(C[L.C_DW_XPOS])]), (3 * b + 3,))
-    xmat = numba.carray(_f64(dw[int(C[L.C_DW_XMAT])]), (9 * b + 9,))
-    com = numba.carray(_f64(dw[int(C[L.C_DW_COM])]), (3 * b + 3,))
-    wq0 = int(C[L.C_WING_QPOS])
-    wq1 = int(C[L.C_WING_QPOS + 1])
-    wd0 = int(C[L.C_WING_DOF])
-    wd1 = int(C[L.C_WING_DOF + 1])
-    pq0 = int(C[L.C_PELVIC_QPOS])
-    pq1 = int(C[L.C_PELVIC_QPOS + 1])
-    act = int(C[L.C_PROP_ACT])
-    qpos = numba.carray(_f64(dw[int(C[L.C_DW_QPOS])]), (max(wq0, wq1, pq0, pq1) + 1,))
-    qvel = numba.carray(_f64(dw[int(C[L.C_DW_QVEL])]), (max(wd0, wd1, d0 + 5) + 1,))
-    ctrl = numba.carray(_f64(dw[int(C[L.C_DW_CTRL])]), (act + 1,))
-    t = numba.carray(_f64v(d), (int(C[L.C_DW_TIME]) + 1,))[int(C[L.C_DW_TIME])]
+def _f64(base, field, n):
+    return numba.carray(_f64p(_i64(base + field)), (n,))
+
+
+@numba.njit(cache=True, nogil=True)
+def _i32(base, field, n):
+    return numba.carray(_i32p(_i64(base + field)), (n,))
+
+
+@numba.njit(cache=True, nogil=True)
+def fluid_constants(mb):
+    """Returns (address, size) of the model's fluid constants; size 0 when it has none."""
+    n = _i64(mb + M_NNUMERIC)
+    if n <= 0:
+        return 0, 0
+    adr = _i32(mb, M_NUMERIC_ADR, n)
+    size = _i32(mb, M_NUMERIC_SIZE, n)
+    data = _i64(mb + M_NUMERIC_DATA)
+    for k in range(n):
+        s = size[k]
+        if s >= L.N_FIXED:
+            p = data + 8 * adr[k]
+            head = numba.carray(_f64p(p), (L.N_FIXED,))
+            if head[L.C_MAGIC] == MAGIC and head[L.C_LAYOUT] == SIGNATURE and head[L.C_N_TOTAL] == s:
+                return p, s
+    return 0, 0
+
+
+@numba.njit(cache=True, nogil=True)
+def objects(mb):
+    """Returns (found, root body, root dof, wing qpos x2, wing dofs x2, pelvic qpos x2, propeller
+    actuator) from the model's FLUID_OBJECTS tuple (root dof -1 when welded)."""
+    n = _i64(mb + M_NTUPLE)
+    if n > 0:
+        tadr = _i32(mb, M_TUPLE_ADR, n)
+        tsize = _i32(mb, M_TUPLE_SIZE, n)
+        for k in range(n):
+            if tsize[k] != N_OBJECTS:
+                continue
+            a = tadr[k]
+            prm = _f64(mb, M_TUPLE_OBJPRM, a + N_OBJECTS)
+            if prm[a] != MAGIC:
+                continue
+            typ = _i32(mb, M_TUPLE_OBJTYPE, a + N_OBJECTS)
+            oid = _i32(mb, M_TUPLE_OBJID, a + N_OBJECTS)
+            ok = True
+            for i in range(N_OBJECTS):
+                if typ[a + i] != OBJTYPES[i] and not (i == 1 and typ[a + i] == OBJ_BODY):
+                    ok = False
+            if not ok:
+                continue
+            top = 0
+            for i in range(1, 6):
+                if oid[a + i] > top:
+                    top = oid[a + i]
+            qadr = _i32(mb, M_JNT_QPOSADR, top + 1)
+            dadr = _i32(mb, M_JNT_DOFADR, top + 1)
+            d0 = dadr[oid[a + 1]] if typ[a + 1] == OBJ_JOINT else -1
+            return (True, oid[a], d0, qadr[oid[a + 2]], qadr[oid[a + 3]], dadr[oid[a + 2]], dadr[oid[a + 3]],
+                    qadr[oid[a + 4]], qadr[oid[a + 5]], oid[a + 6])
+    return False, -1, -1, -1, -1, -1, -1, -1, -1, -1
+
+
+@numba.njit(cache=True, nogil=True)
+def fill_state(S, xpos, xmat, com, qpos, qvel, ctrl, t, b, d0, wq0, wq1, wd0, wd1, pq0, pq1, act):
+    """Writes the kernel state S from MjData's arrays (sim.callback.FluidCallback._state's floats)."""
     for i in range(3):
         S[L.S_POS + i] = xpos[3 * b + i]
     for i in range(9):
@@ -245,56 +246,72 @@ def passive_body(m, d, apply):
     S[L.S_CG + 2] = xmat[r + 2] * dx + xmat[r + 5] * dy + xmat[r + 8] * dz
     S[L.S_SURFACE] = 0.0
     S[L.S_TIME] = t
-    robot_loads(C, S, O, W)
-    if not apply:
+
+
+@numba.njit(cache=True, nogil=True)
+def passive_body(mb, db):
+    """Runs the hook on (mjModel*, mjData*) as ints; returns 1 when MjData.M changed."""
+    p, size = fluid_constants(mb)
+    if size == 0:
         return 0
-    qf = numba.carray(_f64(dw[int(C[L.C_DW_QFRC])]), (max(wd0, wd1, d0 + 5) + 1,))
-    add_loads(O, qf, d0, wd0, wd1)
-    if d0 < 0 or not O[L.O_ACTIVE] > 0.0:  # (a NaN is not > 0 either)
+    found, b, d0, wq0, wq1, wd0, wd1, pq0, pq1, act = objects(mb)
+    if not found:
+        return 0
+    C = numba.carray(_f64p(p), (size,))
+    nud = L.U_W + at(L.W_END, int(C[L.C_N_STRIPS]))
+    if _i64(mb + M_NUSERDATA) < nud:
+        return 0
+    ud = _f64(db, D_USERDATA, nud)
+    S = ud[L.U_S:L.U_S + L.N_STATE]
+    O = ud[L.U_O:L.U_O + L.N_OUT]
+    W = ud[L.U_W:]
+    nq = max(wq0, wq1, pq0, pq1) + 1
+    nv = max(wd0, wd1, d0 + 5 if d0 >= 0 else 0) + 1
+    qvel = _f64(db, D_QVEL, nv)
+    fill_state(S, _f64(db, D_XPOS, 3 * b + 3), _f64(db, D_XMAT, 9 * b + 9), _f64(db, D_SUBTREE_COM, 3 * b + 3),
+               _f64(db, D_QPOS, nq), qvel, _f64(db, D_CTRL, act + 1),
+               numba.carray(_f64p(db + D_TIME), (1,))[0], b, d0, wq0, wq1, wd0, wd1, pq0, pq1, act)
+    robot_loads(C, S, O, W)
+    add_loads(O, _f64(db, D_QFRC_PASSIVE, nv), d0, wd0, wd1)
+    if d0 < 0:
         return 0
     n = int(C[L.C_N_STRIPS])
-    j = at(L.W_JOINT_MASS, n)
-    mq = W[j:j + L.N_TRI]
-    free_joint_mass(O[L.O_R:L.O_R + 9], O, mq)
+    rowadr = _i32(mb, M_M_ROWADR, d0 + 6)
+    rownnz = _i32(mb, M_M_ROWNNZ, d0 + 6)
+    colind = _i32(mb, M_M_COLIND, rowadr[d0 + 5] + rownnz[d0 + 5])
+    adr = W[at(L.W_M_ADR, n):at(L.W_M_ADR, n) + L.N_TRI]
+    k = 0
     top = 0
-    for k in range(21):
-        a = int(C[L.C_M_ADR + k])
-        if a > top:
-            top = a
-    Mm = numba.carray(_f64(dw[int(C[L.C_DW_M])]), (top + 1,))
-    for k in range(21):
-        Mm[int(C[L.C_M_ADR + k])] += mq[k]
-    return 1
+    for i in range(6):
+        for j in range(i + 1):
+            a = free_joint_entry(rowadr, rownnz, colind, d0, i, j)
+            if a < 0:
+                return 0
+            adr[k] = a
+            if a > top:
+                top = a
+            k += 1
+    M = _f64(db, D_M, top + 1)
+    j0 = at(L.W_JOINT_MASS, n)
+    return add_added_mass(O, M, adr, ud[L.U_M_RIGID:L.U_M_LIVE + 1], W[j0:j0 + L.N_TRI])
 
 
 @numba.cfunc(types.void(types.voidptr, types.voidptr), cache=True, nogil=True)
 def passive(m, d):
-    # MuJoCo's hook is global: a model this adaptor was never installed for (no numeric block,
-    # or its MjData addresses unwritten) gets no fluid loads instead of a wild read
-    mw = numba.carray(_i64(m), (W_NUMERIC + 1,))
-    if mw[W_NUMERIC] == 0:
-        return
-    if numba.carray(_f64(mw[W_NUMERIC]), (L.N_FIXED,))[L.C_DW_USERDATA] <= 0.0:
-        return
-    if passive_body(m, d, True):
-        mw = numba.carray(_i64(m), (W_NUMERIC + 1,))
-        C = numba.carray(_f64(mw[W_NUMERIC]), (L.N_FIXED,))
-        _call2(int(C[L.C_FACTOR_FN]), m, d)
+    if passive_body(_address(m), _address(d)):
+        _factor(m, d)
 
 
 @numba.njit(cache=True, nogil=True)
-def evaluate(m_address, d_address):
-    """Runs the kernel on MjData's state without writing its loads (the breakdown goes to userdata)."""
-    passive_body(_vp(m_address), _vp(d_address), False)
-
-
-@intrinsic
-def _vp(typingctx, addr):
-    sig = types.voidptr(types.int64)
-
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(types.voidptr))
-    return sig, codegen
+def evaluate(C, ud, xpos, xmat, com, qpos, qvel, ctrl, t, ix):
+    """Runs the kernel on MjData's state (its arrays) without writing its loads: the state and
+    breakdown go to userdata. ix: root body, root dof, wing qpos x2, wing dofs x2, pelvic qpos
+    x2, propeller actuator."""
+    S = ud[L.U_S:L.U_S + L.N_STATE]
+    O = ud[L.U_O:L.U_O + L.N_OUT]
+    fill_state(S, xpos.ravel(), xmat.ravel(), com.ravel(), qpos, qvel, ctrl, t,
+               ix[0], ix[1], ix[2], ix[3], ix[4], ix[5], ix[6], ix[7], ix[8])
+    robot_loads(C, S, O, ud[L.U_W:])
 '''
 
 
@@ -355,65 +372,102 @@ def _write(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def compiled(model: mujoco.MjModel):
-    """Returns the compiled module (passive cfunc, evaluate) for this MuJoCo build, building or
-    loading it from the cache on first use in the process.
+def _template_source(pkg: str) -> str:
+    offsets = "\n".join(f"{key[0].upper()}_{key[2:].upper()} = {value}" for key, value in sorted(mjabi.offsets().items()))
+    return _TEMPLATE.format(pkg=pkg, offsets=offsets, n_objects=len(OBJECTS),
+                            objtypes=tuple(_OBJTYPES[kind] for kind, _ in OBJECTS), obj_body=_OBJTYPES["body"],
+                            obj_joint=_OBJTYPES["joint"], magic=L.MAGIC, signature=L.SIGNATURE,
+                            factor_symbol=FACTOR_SYMBOL)
+
+
+def _bind_symbols() -> None:
+    """Binds the names the compiled code calls MuJoCo by to the library the bindings loaded."""
+    import llvmlite.binding as llb
+
+    llb.add_symbol(FACTOR_SYMBOL, mjabi.function_address("mj_factorM"))
+
+
+def compiled():
+    """Returns the compiled module (passive cfunc, evaluate, ...) for this MuJoCo build, building
+    or loading it from the cache on first use in the process, after mjabi.check().
 
     The kernel's physics modules are written into the cache folder as a package whose kernel
     functions are numba.njit(cache=True): the same source, compiled (numba caches only real
-    files); the callback template on top reads MjData.
+    files); the hook template on top reads MuJoCo's structs.
     """
-    w_numeric = _model_word(model)
     with _LOCK:
-        mod = _COMPILED.get(w_numeric)
-        if mod is not None:
-            return mod
-        folder = cache_dir()
-        if not _writable(folder):
-            folder = Path(tempfile.mkdtemp(prefix="flyfish_mj_native_"))
-            print(f"flyfish_mj: the kernel cache {cache_dir()} is not writable; compiling into {folder}",
-                  file=sys.stderr)
-        pkg = "_flyfish_kernel_" + folder.name.rsplit("-", 1)[-1]
-        root = folder / pkg
-        root.mkdir(parents=True, exist_ok=True)
-        kmods = set(_kernel_modules())
-        _write(root / "__init__.py", '"""Generated by flyfish_mj.sim.native: the kernel compiled (do not edit)."""\n')
-        physics = Path(_kernel.__file__).parent
-        for name in sorted(kmods):
-            _write(root / f"{name}.py", _compiled_source((physics / f"{name}.py").read_text(), kmods, pkg))
-        name = f"passive_w{w_numeric}"
-        _write(root / f"{name}.py", _TEMPLATE.format(w_numeric=w_numeric, userdata=USERDATA_SIZE, pkg=pkg))
-        if not any(root.glob(f"__pycache__/{name}*.nbi")):
-            print("flyfish_mj: compiling the fluid kernel with numba (first run on this machine, ~20 s; "
-                  f"cached in {folder})", file=sys.stderr, flush=True)
-        if str(folder) not in sys.path:
-            sys.path.insert(0, str(folder))
-        mod = importlib.import_module(f"{pkg}.{name}")
-        mod.passive.ctypes  # compile (or load) now, not inside the first step
-        _COMPILED[w_numeric] = mod
+        return _compiled()
+
+
+def _compiled():
+    mod = _COMPILED.get("passive")
+    if mod is not None:
         return mod
+    mjabi.check()
+    _bind_symbols()
+    folder = cache_dir()
+    if not _writable(folder):
+        folder = Path(tempfile.mkdtemp(prefix="flyfish_mj_native_"))
+        print(f"flyfish_mj: the kernel cache {cache_dir()} is not writable; compiling into {folder}",
+              file=sys.stderr)
+    pkg = "_flyfish_kernel_" + folder.name.rsplit("-", 1)[-1]
+    root = folder / pkg
+    root.mkdir(parents=True, exist_ok=True)
+    kmods = set(_kernel_modules())
+    _write(root / "__init__.py", '"""Generated by flyfish_mj.sim.native: the kernel compiled (do not edit)."""\n')
+    physics = Path(_kernel.__file__).parent
+    for name in sorted(kmods):
+        _write(root / f"{name}.py", _compiled_source((physics / f"{name}.py").read_text(), kmods, pkg))
+    name = "passive"
+    _write(root / f"{name}.py", _template_source(pkg))
+    if not any(root.glob(f"__pycache__/{name}*.nbi")):
+        print("flyfish_mj: compiling the fluid kernel with numba (first run on this machine, ~20 s; "
+              f"cached in {folder})", file=sys.stderr, flush=True)
+    if str(folder) not in sys.path:
+        sys.path.insert(0, str(folder))
+    mod = importlib.import_module(f"{pkg}.{name}")
+    mod.passive.ctypes  # compile (or load) now, not inside the first step
+    _COMPILED["passive"] = mod
+    return mod
 
 
-def install(model: mujoco.MjModel) -> None:
-    """Writes the native adaptor's runtime constants (MjData's word indices, mj_factorM's address)
-    into the model's fluid numeric block."""
-    nid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, FLUID_NUMERIC)
-    if nid != 0:
-        raise RuntimeError(f"the native kernel needs '{FLUID_NUMERIC}' as the model's first numeric block")
-    adr = int(model.numeric_adr[nid])
-    C = model.numeric_data[adr:adr + L.N_FIXED]
-    words = _data_words(model)
-    C[L.C_DW_QPOS] = words["qpos"]
-    C[L.C_DW_QVEL] = words["qvel"]
-    C[L.C_DW_CTRL] = words["ctrl"]
-    C[L.C_DW_XPOS] = words["xpos"]
-    C[L.C_DW_XMAT] = words["xmat"]
-    C[L.C_DW_COM] = words["subtree_com"]
-    C[L.C_DW_QFRC] = words["qfrc_passive"]
-    C[L.C_DW_M] = words["M"]
-    C[L.C_DW_USERDATA] = words["userdata"]
-    C[L.C_DW_TIME] = words["time"]
-    fn = _factor_address()
-    if fn >= 2 ** 53:
-        raise RuntimeError("mj_factorM's address does not fit a double exactly")
-    C[L.C_FACTOR_FN] = float(fn)
+def hook():
+    """Returns the compiled passive hook as a ctypes function (what install puts in mjcb_passive)."""
+    return compiled().passive.ctypes
+
+
+def installed() -> bool:
+    """Returns True when mjcb_passive is the compiled hook."""
+    mod = _COMPILED.get("passive")
+    return mod is not None and mjabi.hook_address() == mod.passive.address
+
+
+class HookTaken(RuntimeError):
+    """mjcb_passive holds a function that is not flyfish_mj's."""
+
+
+def install() -> None:
+    """Makes the compiled hook MuJoCo's mjcb_passive, once per process (thread-safe; later calls
+    return at once). It stays installed: it serves only models that carry the fluid constants.
+    Raises HookTaken when mjcb_passive already holds another function (MuJoCo has one passive
+    hook; chaining is not done: remove it with mujoco.set_mjcb_passive(None) first)."""
+    with _LOCK:
+        current = mjabi.hook_address()
+        mod = _COMPILED.get("passive")
+        if mod is not None and current == mod.passive.address:
+            return
+        if current != 0:
+            raise HookTaken("MuJoCo's mjcb_passive already holds another function; flyfish_mj's fluid loads need "
+                            "it (MuJoCo has one passive hook): remove it with mujoco.set_mjcb_passive(None), or "
+                            "use flyfish_mj.sim.native.hook() from your own hook for flyfish_mj's models")
+        mod = _compiled()
+        mujoco.set_mjcb_passive(mod.passive.ctypes)
+        _INSTALLED[:] = [True]
+
+
+def restore() -> None:
+    """Puts the compiled hook back into an empty mjcb_passive if it was installed before in this
+    process (after a Python-kernel run held the hook)."""
+    with _LOCK:
+        if _INSTALLED and mjabi.hook_address() == 0:
+            mujoco.set_mjcb_passive(_COMPILED["passive"].passive.ctypes)

@@ -27,7 +27,7 @@ from typing import Any, Callable
 import mujoco
 
 from ..params import Params
-from ..sim.callback import FluidCallback, loads_for_model
+from ..sim.callback import FluidCallback, bare_model, loads_for_model
 from ..sim.model import indices
 from ..sim.scenarios import initial_state
 from ..sim.simulate import prepare, resolve, simulate
@@ -80,8 +80,11 @@ def step_costs(params: Params, steps: int) -> dict[str, float]:
 
     bare, nat, py = [], [], []
     py_steps = max(100, steps // 4)  # the Python kernel is ~5x a bare step: fewer steps, the same time
+    # the bare figure: the same model unmarked, which the installed hook leaves to MuJoCo alone (its
+    # check that the model is not its own included, as any other model in the process pays it)
+    unmarked = bare_model(model)
     for _ in range(ROUNDS):
-        bare.append(_time_steps(model, data, reset, steps))
+        bare.append(_time_steps(unmarked, data, reset, steps))
         with FluidCallback(model, data, loads, kernel="native"):
             nat.append(_time_steps(model, data, reset, steps))
         with FluidCallback(model, data, loads, kernel="python"):
@@ -115,7 +118,7 @@ from flyfish_mj.sim.simulate import prepare, resolve
 from flyfish_mj.sim import native
 model, _ = prepare(resolve(Params()))
 t1 = time.perf_counter()
-native.compiled(model)
+native.compiled()
 print(json.dumps({"import_s": t1 - t0, "compile_s": time.perf_counter() - t1}))
 """
 

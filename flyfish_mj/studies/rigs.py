@@ -37,7 +37,7 @@ from ..physics import soft_actuator as sa
 from ..physics import breakdown as bd
 from ..physics import buoyancy
 from ..physics import layout as L
-from ..sim.callback import FluidCallback, loads_for_model
+from ..sim.callback import FluidCallback, bare_model, loads_for_model
 from ..sim.model import (PELVIC_JOINTS, ROOT_BODY, ROOT_JOINT, WING_JOINTS, compile_spec, indices,
                          load_model, load_spec)
 from ..params import Params
@@ -494,7 +494,7 @@ def float_analysis(params: Params, step: float = 1e-4) -> FloatAnalysis:
         initial_state(model, data, p, ix, C)
         mujoco.mj_forward(model, data)
         MA = added_mass_at(cb, data)
-    mujoco.mj_forward(model, data)  # hook removed: MjData.M is the rigid body's
+    mujoco.mj_forward(bare_model(model), data)  # the fluid hook leaves the bare copy alone: M is the rigid body's
     full = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, full)
     R0, x0, cg = data.xmat[b].reshape(3, 3).copy(), data.xpos[b].copy(), data.subtree_com[b].copy()

@@ -71,7 +71,7 @@ def test_two_runs_alive_at_once_share_the_native_kernel():
     a.close()
     b.step()  # still installed for b
     b.close()
-    assert FluidCallback._active is None and FluidCallback._installed == []
+    assert FluidCallback.live() == {"native": 0, "python": 0}
 
 
 def test_python_kernel_runs_one_at_a_time():

@@ -8,7 +8,7 @@ import pytest
 
 from flyfish_mj.sim import model as fm
 from flyfish_mj.physics.breakdown import as_dict as breakdown_dict
-from flyfish_mj.sim.callback import FluidCallback, loads_for_model
+from flyfish_mj.sim.callback import FluidCallback, bare_model, loads_for_model
 from flyfish_mj.params import Params
 from flyfish_mj.sim.simulate import simulate
 
@@ -44,7 +44,7 @@ def test_callback_matches_mj_applyFT_reference(z, pitch, roll, v, w):
     model = fm.load_model(params)
     data = mujoco.MjData(model)
     ix = _state(model, data, z, pitch, roll, v, w)
-    mujoco.mj_forward(model, data)
+    mujoco.mj_forward(bare_model(model), data)  # MuJoCo's own passive forces, whatever hook is installed
     base = data.qfrc_passive.copy()
     with FluidCallback(model, data, loads_for_model(params, model)) as cb:
         mujoco.mj_forward(model, data)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from flyfish_mj.sim import model as fm
-from flyfish_mj.sim.callback import FluidCallback, loads_for_model
+from flyfish_mj.sim.callback import FluidCallback, bare_model, loads_for_model
 from flyfish_mj.params import Params
 
 SCENES = sorted(p.name for p in fm.models_dir().glob("scene*.xml"))
@@ -82,7 +82,7 @@ def test_wing_arm_length_rescales_geometry():
 
 def test_wings_open_to_90_and_spring_back_folded():
     params = Params()
-    model = fm.load_model(params)
+    model = bare_model(fm.load_model(params))  # the hinges alone: no fluid loads
     data = mujoco.MjData(model)
     ix = fm.indices(model)
     for ctrl, want in ((math.pi / 2, math.pi / 2), (0.0, 0.0)):
@@ -94,7 +94,7 @@ def test_wings_open_to_90_and_spring_back_folded():
 
 
 def test_left_right_commanded_apart():
-    model = fm.load_model(Params())
+    model = bare_model(fm.load_model(Params()))
     data = mujoco.MjData(model)
     ix = fm.indices(model)
     data.ctrl[ix.wing_act[0]] = 1.2
