@@ -165,6 +165,9 @@ class Trajectory:
         self.rows: dict[str, list] = {k: [] for k in self.KEYS}
         self._views = None
 
+    def __getstate__(self) -> dict[str, Any]:
+        return {"every": self.every, "rows": self.rows, "_views": None}  # (views into one MjData)
+
     def sample(self, data: mujoco.MjData, ix: Indices, loads, ctl: Controller) -> None:
         """Appends the current state (of one MjData: the views into it are taken once)."""
         if self._views is None or self._views[0] is not data:
@@ -291,9 +294,7 @@ class Simulation:
         self._cached = None
         self._bind()
         # the first step of a tick reuses the previous tick's closing forward (_advance)
-        integ = self.model.opt.integrator
-        self._integrate = {mujoco.mjtIntegrator.mjINT_RK4: lambda m, d: mujoco.mj_RungeKutta(m, d, 4),
-                           mujoco.mjtIntegrator.mjINT_EULER: mujoco.mj_Euler}.get(integ)
+        self._integrate = _integrator(self.model)
         self._fast = self._integrate is not None
         self._q_seen = self._v_seen = self._u_seen = b""
         self._t_seen = self._dt_seen = self._throttle_seen = math.nan
@@ -332,6 +333,57 @@ class Simulation:
         self.callback = FluidCallback(self.model, self.data, cached.C, kernel=self.params.sim.kernel)
         C = self.callback.C
         self._wave_rate = (C[L.C_WAVE_RATE], C[L.C_WAVE_SLOPE]) if C[L.C_WAVE_N] > 0 else None
+
+    # -- copying -----------------------------------------------------------------------------
+    def __getstate__(self) -> dict[str, Any]:
+        """Returns the run as plain Python and numpy state, for copy.deepcopy and pickle: every
+        attribute but the compiled model, the MjData and the fluid callback, which the copy
+        rebuilds from params (the same model), and MjData's whole integration state (time, qpos,
+        qvel, act, ctrl, warm start, userdata, mocap, ...) with its warning counters. A copy
+        continues exactly as the original would. Observers (files being written) and the progress
+        callback are not copied: a run with observers refuses (TypeError)."""
+        if self._obs.observers:
+            raise TypeError("a Simulation with observers cannot be copied or pickled: they write one run's files "
+                            "(an MCAP, a video); copy it before adding observers, or run the copy without them")
+        st = {k: v for k, v in self.__dict__.items() if k not in _LIVE}
+        st["_progress"] = None
+        st["_reuse_data"] = False
+        st["_fresh"] = False  # the copy's first tick takes a full mj_step (the same floats)
+        st["_mj_state"] = mj_state(self.model, self.data)
+        st["_mj_timestep"] = float(self.model.opt.timestep)
+        run = self.__dict__.get("run")
+        st["_run_tick"] = (run.t, run.step) if run is not None else None
+        return st
+
+    def __setstate__(self, st: dict[str, Any]) -> None:
+        """Rebuilds a run from __getstate__'s state (see there)."""
+        st = dict(st)
+        state, timestep, run_tick = st.pop("_mj_state"), st.pop("_mj_timestep"), st.pop("_run_tick")
+        was_open = st.pop("_open")
+        self.__dict__.update(st)
+        self._open = False
+        self._template = _cached(self.params)
+        self.spec, self.ix = self._template.spec, self._template.ix
+        self._cached = None
+        self._bind()
+        self._integrate = _integrator(self.model)
+        model, data = self.model, self.data
+        model.opt.timestep = timestep
+        set_mj_state(model, data, state)
+        if was_open:
+            try:
+                self.callback.__enter__()
+            except RuntimeError as exc:
+                raise RuntimeError(f"cannot copy this run: {exc}") from None
+            self._open = True
+        if self._started:
+            self.loads = self.callback.loads(data)
+            if was_open:  # the derived quantities (kinematics, sensors, loads) of the copied state
+                mujoco.mj_forward(model, data)
+                mujoco.mj_subtreeVel(model, data)
+            if run_tick is not None:
+                self.run = Run(self.params, self.spec, model, self.ix, self.controller, data, self.callback)
+                self.run.t, self.run.step = run_tick
 
     # -- life cycle --------------------------------------------------------------------------
     def __enter__(self) -> "Simulation":
@@ -645,20 +697,54 @@ class Simulation:
         return self.result
 
 
+# what a copy of a Simulation rebuilds instead of copying (Simulation.__getstate__)
+_LIVE = frozenset(("spec", "model", "data", "callback", "_template", "_cached", "_opt", "_warn", "_com",
+                   "_linvel", "_v_root", "_a_root", "_integrate", "loads", "run", "_wave_rate", "_obs_views"))
+_STATE_SIG = int(mujoco.mjtState.mjSTATE_INTEGRATION)
+
+
+def _integrator(model: mujoco.MjModel):
+    """Returns the integrator a tick's first step calls after a skipped forward (RK4 or Euler),
+    or None for the others (they take mj_step)."""
+    return {mujoco.mjtIntegrator.mjINT_RK4: lambda m, d: mujoco.mj_RungeKutta(m, d, 4),
+            mujoco.mjtIntegrator.mjINT_EULER: mujoco.mj_Euler}.get(model.opt.integrator)
+
+
+def mj_state(model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray]:
+    """Returns data's whole integration state (mjSTATE_INTEGRATION: time, qpos, qvel, act, ctrl,
+    applied forces, mocap, userdata, warm start, plugin and history) and its warning counters."""
+    vec = np.empty(mujoco.mj_stateSize(model, _STATE_SIG))
+    mujoco.mj_getState(model, data, vec, _STATE_SIG)
+    return {"state": vec, "warning_number": data.warning.number.copy(),
+            "warning_lastinfo": data.warning.lastinfo.copy()}
+
+
+def set_mj_state(model: mujoco.MjModel, data: mujoco.MjData, state: dict[str, np.ndarray]) -> None:
+    """Writes a state from mj_state into data (derived quantities need mj_forward)."""
+    mujoco.mj_setState(model, data, state["state"], _STATE_SIG)
+    data.warning.number[:] = state["warning_number"]
+    data.warning.lastinfo[:] = state["warning_lastinfo"]
+
+
 def _pair(name: str, value, hi: float | None = None, single: bool = False) -> tuple[float, ...]:
     """Returns a validated (left, right) pair (or one value) of command `name`."""
     lo_lim, hi_lim, unit = COMMAND_LIMITS[name]
     hi_lim = hi if hi is not None else hi_lim
-    what = "one number" if single else "one number or a (left, right) pair"
-    if isinstance(value, (bool, np.bool_)) or (isinstance(value, np.ndarray) and value.dtype == bool):
+    what = ("one number" if single else "one number or a (left, right) pair") + (f" ({unit})" if unit != "-" else "")
+    # real numbers only: not a bool, a string ('45'), a complex number or a nested list
+    if isinstance(value, (bool, np.bool_, str, bytes)) or (
+            isinstance(value, (list, tuple)) and any(isinstance(v, (bool, np.bool_, str, bytes)) for v in value)):
         raise ValueError(f"{name} must be {what}, got {value!r}")
     if isinstance(value, (int, float, np.integer, np.floating)):
         vals = (float(value),)
     else:
         try:
-            vals = tuple(float(v) for v in np.asarray(value, dtype=float).ravel())
+            arr = np.asarray(value)
         except (TypeError, ValueError):
+            arr = None
+        if arr is None or arr.dtype.kind not in "fiu" or arr.ndim > 1:
             raise ValueError(f"{name} must be {what}, got {value!r}") from None
+        vals = tuple(float(v) for v in arr.ravel())
         if len(vals) not in ((1,) if single else (1, 2)):
             raise ValueError(f"{name} must be {what}, got {len(vals)} values")
     if not single and len(vals) == 1:

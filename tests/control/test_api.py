@@ -1,5 +1,9 @@
 """The control API (Simulation): bad input gets a clear exception naming what is allowed, two
-runs alive at once share the native kernel, and the controller study runs end to end."""
+runs alive at once share the native kernel, a copy (deepcopy, pickle) continues exactly, and the
+controller study runs end to end."""
+
+import copy
+import pickle
 
 import numpy as np
 import pytest
@@ -19,7 +23,11 @@ def test_bad_commands_name_what_is_allowed():
         cases = [
             (dict(wing_opening_deg=120), r"wing_opening_deg = 120.0 is not allowed: 0 \.\.\. 90 deg"),
             (dict(wing_opening_deg=float("nan")), r"wing_opening_deg = nan is not allowed: 0 \.\.\. 90 deg"),
-            (dict(pelvic_deg=(1, 2, 3)), r"pelvic_deg must be one number or a \(left, right\) pair, got 3 values"),
+            (dict(pelvic_deg=(1, 2, 3)), r"pelvic_deg must be one number or a \(left, right\) pair \(deg\), got 3 values"),
+            (dict(pelvic_deg=[[1, 2]]), r"pelvic_deg must be one number or a \(left, right\) pair \(deg\), got \[\[1, 2\]\]"),
+            (dict(wing_opening_deg="45"), r"wing_opening_deg must be one number or a \(left, right\) pair \(deg\), got '45'"),
+            (dict(throttle=0.5 + 0.1j), r"throttle must be one number, got \(0.5\+0.1j\)"),
+            (dict(pelvic_deg=[True, 3]), r"pelvic_deg must be one number or a \(left, right\) pair"),
             (dict(pelvic_deg=-45), r"pelvic_deg = -45.0 is not allowed: -30 \.\.\. 30 deg"),
             (dict(throttle=(0.2, 0.3)), r"throttle must be one number"),
             (dict(throttle=2), r"throttle = 2.0 is not allowed: 0 \.\.\. 1"),
@@ -72,6 +80,43 @@ def test_two_runs_alive_at_once_share_the_native_kernel():
     b.step()  # still installed for b
     b.close()
     assert FluidCallback._active is None and FluidCallback._installed == []
+
+
+@pytest.mark.parametrize("kind", ["glide", "mission"])
+def test_a_copied_run_continues_exactly(kind):
+    rng = np.random.default_rng(1)
+    cmds = [dict(wing_opening_deg=float(rng.uniform(0, 90)), pelvic_deg=float(rng.uniform(-30, 30)),
+                 throttle=float(rng.uniform(0, 1))) for _ in range(120)]
+    sim = Simulation(Params().replace(**{"scenario.kind": kind}))
+    sim.reset()
+    for c in cmds[:30]:
+        sim.command(**c)
+        sim.step(observe=False)
+    sims = [sim, copy.deepcopy(sim), pickle.loads(pickle.dumps(sim))]
+    assert sims[1].data is not sim.data and sims[1].model is not sim.model  # its own MjData and model
+    runs = []
+    for s in sims:
+        out = []
+        for c in cmds[30:]:
+            s.command(**c)
+            obs = s.step()
+            out.append(np.concatenate([np.ravel(np.asarray(v, float)) for v in obs.values()]))
+        res = s.finish()
+        runs.append((np.array(out), res.metrics, res.events))
+    for out, metrics, events in runs[1:]:
+        assert np.array_equal(out, runs[0][0]) and metrics == runs[0][1] and events == runs[0][2]
+    for s in sims:
+        s.close()
+    assert FluidCallback._installed == []
+
+
+def test_a_run_with_observers_is_not_copied(tmp_path):
+    from flyfish_mj.mcap.logger import McapLogger
+
+    with Simulation(Params(), observers=(McapLogger(tmp_path / "r.mcap"),)) as sim:
+        sim.reset()
+        with pytest.raises(TypeError, match="observers cannot be copied or pickled"):
+            copy.deepcopy(sim)
 
 
 def test_python_kernel_runs_one_at_a_time():
