@@ -111,6 +111,11 @@ class Robot:
     ballast_capacity: float = _p(
         80.0, "mL", "assumed: enough to cancel the ~12 % reserve buoyancy and sink", 0.0, 200.0
     )
+    cg_shift: float = _p(
+        0.0, "m", "shift of the dry robot's centre of gravity along the body x axis (+ toward the nose) from the "
+        "design CG 130 mm behind the nose (paper §IV.B): where the battery and electronics sit; the inertia "
+        "about the CG is kept (sim/model.py)", -0.05, 0.05,
+    )
 
 
 @dataclass(frozen=True)
@@ -339,6 +344,64 @@ def apply_overrides(params: Params, overrides: dict[str, Any]) -> Params:
     return dataclasses.replace(params, **changes)
 
 
+# -- parameters that do nothing where they are set ----------------------------------------------
+_SEA_KEYS = ("height", "period", "direction", "gamma", "spreading", "n_freq", "n_dir", "seed", "depth", "stretching")
+_SPECTRUM_ONLY = ("gamma", "spreading", "n_freq", "n_dir", "seed")
+_MISSION_ONLY = ("start_depth", "hops", "throttle", "exit_on_crest")
+_FLOAT_INERT = ("discharge_angle", "speed", "wing_angle", "fold_at_apex", "fold_time", "wave_phase") + _MISSION_ONLY
+
+
+def inert(params: Params, scenario: bool = True) -> list[tuple[str, str]]:
+    """Returns (key, why) for every parameter set away from its default that has no effect with the
+    other parameters' values (a wave height in still water, a wind direction with no wind); with
+    scenario, also the scenario keys its kind does not read (a mission's hops in a glide)."""
+    out: list[tuple[str, str]] = []
+
+    def check(section: str, keys, why: str) -> None:
+        obj, ref = getattr(params, section), SECTIONS[section]()
+        for k in keys:
+            if getattr(obj, k) != getattr(ref, k):
+                out.append((f"{section}.{k}", why))
+
+    w = params.waves
+    if w.kind == "none":
+        check("waves", _SEA_KEYS, "waves.kind is 'none' (still water): set waves.kind = regular or spectrum "
+              "(or --sea-state) for a sea")
+    elif w.kind == "regular":
+        check("waves", _SPECTRUM_ONLY, "waves.kind is 'regular' (one wave of waves.height and waves.period): "
+              "it applies to waves.kind = spectrum")
+    elif w.n_dir == 1:
+        check("waves", ("spreading",), "waves.n_dir is 1 (a long-crested sea): the spreading needs n_dir > 1")
+    if w.wind_speed == 0.0:
+        check("waves", ("wind_direction", "charnock"), "waves.wind_speed is 0 (no wind over the sea)")
+    if scenario:
+        kind = params.scenario.kind
+        if kind == "glide":
+            check("scenario", _MISSION_ONLY, "scenario.kind is 'glide': only the mission reads it")
+        elif kind == "float":
+            check("scenario", _FLOAT_INERT, "scenario.kind is 'float' (at rest, wings folded, motor off)")
+        else:
+            check("scenario", ("speed",), "scenario.kind is 'mission': its exit speed is what the motor reaches")
+            check("scenario", ("wave_phase",), "scenario.kind is 'mission': a wave phase places a glide's start")
+        if w.kind == "none":
+            check("scenario", ("wave_phase", "exit_on_crest"), "waves.kind is 'none' (still water: no wave to time)")
+    seen, uniq = set(), []
+    for key, why in out:
+        if key not in seen:
+            seen.add(key)
+            uniq.append((key, why))
+    return uniq
+
+
+def check_effective(params: Params, scenario: bool = True) -> Params:
+    """Returns params; raises ConfigError naming every parameter set to no effect (see inert) and why."""
+    bad = inert(params, scenario)
+    if bad:
+        flat = params.flat()
+        raise ConfigError("; ".join(f"{k} = {flat[k]!r} has no effect: {why}" for k, why in bad))
+    return params
+
+
 def parse_set(items: list[str]) -> dict[str, str]:
     """Returns {key: raw value} from repeated `section.key=value` strings."""
     out: dict[str, str] = {}
@@ -381,14 +444,17 @@ def read_toml(path: Path | str) -> dict[str, Any]:
     return flat
 
 
-def load_params(config: Path | str | None = None, overrides: dict[str, Any] | None = None) -> Params:
-    """Returns defaults, then the TOML file's values, then the overrides, all validated."""
+def load_params(config: Path | str | None = None, overrides: dict[str, Any] | None = None,
+                scenario: bool = True) -> Params:
+    """Returns defaults, then the TOML file's values, then the overrides, all validated; a value
+    that has no effect with the others (inert: a wave height in still water; with scenario, a
+    key the scenario's kind does not read) is a ConfigError saying why."""
     params = Params()
     if config is not None:
         params = apply_overrides(params, read_toml(config))
     if overrides:
         params = apply_overrides(params, overrides)
-    return params
+    return check_effective(params, scenario)
 
 
 def to_toml(params: Params) -> str:

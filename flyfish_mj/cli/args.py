@@ -52,8 +52,10 @@ SCENARIO_FLAGS = {
 }
 
 
-def params_from_args(args: argparse.Namespace) -> Params:
-    """Returns the validated parameters: defaults, then --config, then flags, then --set."""
+def params_from_args(args: argparse.Namespace, scenario: bool = True) -> Params:
+    """Returns the validated parameters: defaults, then --config, then flags, then --set; a value
+    with no effect is refused (params.inert; scenario: also the keys the scenario's kind does not
+    read — off where a command runs several scenarios)."""
     overrides: dict[str, Any] = {}
     sea = getattr(args, "sea_state", None)
     if sea is not None:
@@ -63,4 +65,4 @@ def params_from_args(args: argparse.Namespace) -> Params:
         if value is not None:
             overrides[key] = value
     overrides.update(parse_set(getattr(args, "set", []) or []))
-    return load_params(getattr(args, "config", None), overrides)
+    return load_params(getattr(args, "config", None), overrides, scenario=scenario)

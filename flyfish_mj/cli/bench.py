@@ -25,7 +25,7 @@ def run(args: argparse.Namespace) -> int:
     """Runs the benchmark; returns the exit code."""
     from ..studies.benchmark import run_bench
 
-    params = params_from_args(args)
+    params = params_from_args(args, scenario=False)
     if args.steps < 100:
         raise ConfigError(f"--steps must be >= 100, got {args.steps}")
     res = run_bench(params, steps=args.steps, progress=not args.json, compile_cold=not args.no_cold_compile)

@@ -20,7 +20,7 @@ def register(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Lists every parameter; returns the exit code."""
-    params = params_from_args(args)
+    params = params_from_args(args, scenario=False)
     if args.toml:
         sys.stdout.write(to_toml(params))
         return EXIT_OK

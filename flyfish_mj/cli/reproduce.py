@@ -29,6 +29,6 @@ def run(args: argparse.Namespace) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {args.workers}")
-    params = params_from_args(args)
+    params = params_from_args(args, scenario=False)
     res = run_reproduce(args.out, args.workers, not args.no_mcap, params)
     return EXIT_OK if not res["meta"]["failed_runs"] else EXIT_DIVERGED

@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
     """Runs `flyfish-mj sweep`; returns the exit code."""
     from ..studies.sweep import load_run, plan_sweep, run_sweep
 
-    base = params_from_args(args)
+    base = params_from_args(args, scenario=False)
     grid = grid_from_args(args)
     workers = args.workers if args.workers is not None else _default_workers()
     if not 1 <= workers <= 4096:

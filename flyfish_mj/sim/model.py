@@ -140,6 +140,7 @@ def load_spec(params: Params, scene: str | Path | None = None, edit=None) -> muj
     _set_ballast(spec, min(params.robot.ballast_volume, params.robot.ballast_capacity) * 1e-6
                  * params.environment.water_density)
     _set_hinges(spec, actuator_params(params))
+    _shift_cg(spec, params.robot.cg_shift)
     if edit is not None:
         edit(spec)
     spec.option.timestep = params.sim.timestep
@@ -258,6 +259,24 @@ def _set_ballast(spec: mujoco.MjSpec, water_kg: float) -> None:
     body.inertia = [i, i, i]
 
 
+def _shift_cg(spec: mujoco.MjSpec, dx: float) -> None:
+    """Moves the dry robot's CG by dx (m) along the body x axis: the hull body's own centre of
+    mass moves by dx times the dry mass over its mass (the wings and fins stay where they are),
+    its mass and its inertia about its centre of mass kept (robot.cg_shift)."""
+    if dx == 0.0:
+        return
+    m = compile_spec(spec.copy())  # the body's inertial as MuJoCo infers it from its geoms
+    b = m.body(ROOT_BODY).id
+    dry = float(m.body_subtreemass[b]) - float(m.body_subtreemass[m.body(BALLAST_BODY).id])
+    mass = float(m.body_mass[b])
+    body = spec.body(ROOT_BODY)
+    body.explicitinertial = True
+    body.mass = mass
+    body.ipos = [float(m.body_ipos[b][0]) + dx * dry / mass, float(m.body_ipos[b][1]), float(m.body_ipos[b][2])]
+    body.iquat = [float(v) for v in m.body_iquat[b]]
+    body.inertia = [float(v) for v in m.body_inertia[b]]
+
+
 def _set_hinges(spec: mujoco.MjSpec, sap) -> None:
     """Writes the soft actuators' compliant-hinge stiffness and damping into the wing actuators."""
     for name in WING_ACTUATORS:
@@ -313,6 +332,31 @@ def place_rays(model: mujoco.MjModel, data: mujoco.MjData, ix: "Indices | None" 
                 mujoco.mju_quat2Mat(gm, gq)
                 data.geom_xmat[g] = gm
                 data.geom_xpos[g] = data.xpos[arm] + R @ model.geom_pos[g]
+
+
+def robot_reach(model: mujoco.MjModel, data: mujoco.MjData) -> float:
+    """Returns the largest distance (m) from the robot's CG to any point of it (mesh vertices,
+    capsules; the fan's drawn rays placed from the arms' angles) in data's pose: with the CG
+    higher than this above the water no part of the robot touches it, whatever its attitude."""
+    place_rays(model, data)
+    mujoco.mj_comPos(model, data)
+    com = data.subtree_com[model.body(ROOT_BODY).id].copy()
+    best = 0.0
+    for g in robot_geoms(model):
+        if model.geom_group[g] != 2:
+            continue
+        R = data.geom_xmat[g].reshape(3, 3)
+        p = data.geom_xpos[g]
+        if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH:
+            mid = model.geom_dataid[g]
+            a, n = model.mesh_vertadr[mid], model.mesh_vertnum[mid]
+            w = p + model.mesh_vert[a:a + n] @ R.T
+            best = max(best, float(np.max(np.linalg.norm(w - com, axis=1))))
+        elif model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            r, half = float(model.geom_size[g, 0]), float(model.geom_size[g, 1])
+            for sgn in (-1.0, 1.0):
+                best = max(best, float(np.linalg.norm(p + sgn * half * R[:, 2] - com)) + r)
+    return best
 
 
 def robot_geoms(model: mujoco.MjModel) -> set[int]:

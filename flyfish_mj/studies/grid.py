@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError
-from ..params import Params, apply_overrides, load_toml_file, to_toml
+from ..params import Params, apply_overrides, check_effective, load_toml_file, to_toml
 
 MODES = ("cartesian", "zip", "lhs")
 MAX_RUNS = 1_000_000  # guard against a typo that asks for a billion runs
@@ -264,7 +264,7 @@ def run_hash(params: Params) -> str:
 def point_params(base: Params, point: dict[str, Any]) -> Params:
     """Returns base with the point's values applied (validated; the point wins over --set)."""
     try:
-        return apply_overrides(base, point)
+        return check_effective(apply_overrides(base, point))
     except ConfigError as exc:
         raise ConfigError(f"sweep point {point}: {exc}") from None
 

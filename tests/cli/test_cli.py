@@ -47,6 +47,11 @@ def test_float_json_has_hydrostatics(capsys):
     (["params", "--set", "nosuch.key=1"], "valid sections"),
     (["reproduce", "--workers", "0"], "--workers"),
     (["reproduce", "--out", "/proc/flyfish_results"], "cannot create output folder"),
+    # a value with no effect where it is set
+    (["simulate", "--set", "waves.height=0.3"], "waves.height = 0.3 has no effect: waves.kind is 'none'"),
+    (["simulate", "--scenario", "float", "--discharge-angle", "30"], "scenario.kind is 'float'"),
+    (["simulate", "--set", "scenario.hops=3"], "scenario.hops = 3 has no effect: scenario.kind is 'glide'"),
+    (["sweep", "--out", "/tmp/flyfish_never", "--grid", "waves.period=2,3"], "waves.period = 2.0 has no effect"),
 ])
 def test_bad_input_is_one_line_and_exit_2(args, match):
     p = run_cli(*args)

@@ -65,6 +65,21 @@ def test_mass_parameter_scales_without_moving_the_cg():
     assert np.abs(data.subtree_com[root]).max() < 1e-3
 
 
+@pytest.mark.parametrize("dx", [0.01, -0.02])
+def test_cg_shift_moves_the_cg_and_keeps_mass_and_inertia(dx):
+    ref = fm.load_model(Params())
+    model = fm.load_model(Params().replace(**{"robot.cg_shift": dx}))
+    out = []
+    for m in (ref, model):
+        data = mujoco.MjData(m)
+        mujoco.mj_forward(m, data)
+        root = m.body(fm.ROOT_BODY).id
+        out.append((data.subtree_com[root] - data.xpos[root], m.body_subtreemass[root], m.body_inertia[root].copy()))
+    (c0, m0, i0), (c1, m1, i1) = out
+    assert c1 - c0 == pytest.approx([dx, 0.0, 0.0], abs=1e-9)  # along the body x axis, by dx
+    assert m1 == pytest.approx(m0, rel=1e-12) and i1 == pytest.approx(i0, rel=1e-9)  # about its own CG
+
+
 def test_ballast_adds_water_mass():
     model = fm.load_model(Params().replace(**{"robot.ballast_volume": 40.0}))
     assert fm.robot_mass(model) == pytest.approx(0.353 + 0.040 * 1.025, abs=1e-4)

@@ -1,6 +1,7 @@
-"""Parameters: defaults, TOML, --set overrides, validation messages."""
+"""Parameters: defaults, TOML, --set overrides, validation messages, values with no effect."""
 
 import math
+import re
 
 import pytest
 
@@ -22,7 +23,8 @@ def test_every_parameter_has_unit_and_source():
 
 
 def test_overrides_are_typed():
-    p = load_params(overrides=parse_set(["robot.mass=0.4", "scenario.ground_effect=false", "scenario.hops=3"]))
+    p = load_params(overrides=parse_set(["robot.mass=0.4", "scenario.ground_effect=false", "scenario.kind=mission",
+                                         "scenario.hops=3"]))
     assert p.robot.mass == 0.4 and p.scenario.ground_effect is False and p.scenario.hops == 3
 
 
@@ -89,3 +91,38 @@ def test_from_toml_is_to_tomls_inverse():
 
     p = Params().replace(**{"robot.mass": 0.4, "scenario.kind": "mission", "waves.kind": "regular"})
     assert from_toml(to_toml(p)) == p
+
+
+@pytest.mark.parametrize("flat, key, why", [
+    ({"waves.height": 0.3}, "waves.height", "waves.kind is 'none'"),
+    ({"waves.kind": "regular", "waves.height": 0.1, "waves.n_freq": 8}, "waves.n_freq", "waves.kind is 'regular'"),
+    ({"waves.kind": "spectrum", "waves.height": 0.1, "waves.spreading": 20.0}, "waves.spreading", "n_dir is 1"),
+    ({"waves.wind_direction": 45.0}, "waves.wind_direction", "wind_speed is 0"),
+    ({"scenario.hops": 3}, "scenario.hops", "scenario.kind is 'glide'"),
+    ({"scenario.kind": "float", "scenario.speed": 5.0}, "scenario.speed", "scenario.kind is 'float'"),
+    ({"scenario.kind": "mission", "scenario.wave_phase": "crest", "waves.kind": "regular", "waves.height": 0.2},
+     "scenario.wave_phase", "scenario.kind is 'mission'"),
+    ({"scenario.exit_on_crest": True, "scenario.kind": "mission"}, "scenario.exit_on_crest", "no wave to time"),
+])
+def test_a_value_with_no_effect_is_named_with_why(flat, key, why):
+    from flyfish_mj.params import inert
+
+    p = Params().replace(**flat)
+    found = dict(inert(p))
+    assert key in found and why in found[key]
+    with pytest.raises(ConfigError, match=re.escape(key)):
+        load_params(overrides=flat)
+
+
+def test_values_that_act_are_not_inert():
+    from flyfish_mj.params import inert
+
+    for flat in ({}, {"waves.kind": "spectrum", "waves.height": 0.3, "waves.seed": 4, "waves.n_dir": 5,
+                      "waves.spreading": 20.0}, {"waves.wind_speed": 5.0, "waves.wind_direction": 30.0},
+                 {"scenario.kind": "mission", "scenario.hops": 3, "scenario.discharge_angle": 25.0},
+                 {"waves.kind": "regular", "waves.height": 0.2, "scenario.wave_phase": "crest"},
+                 {"robot.cg_shift": 0.01}):
+        assert inert(Params().replace(**flat)) == []
+        load_params(overrides=flat)
+    # the scenario's rules are off for commands that run every scenario (reproduce, bench)
+    assert load_params(overrides={"scenario.hops": 3}, scenario=False).scenario.hops == 3
