@@ -8,11 +8,11 @@ import sys
 from typing import Sequence
 
 from ..errors import FlyfishError
-from . import bench, inspect, params, plot_sweep, render, reproduce, simulate, sweep, validate, view
+from . import baselines, bench, inspect, params, plot_sweep, render, reproduce, simulate, sweep, validate, view
 from .args import EXIT_BAD_INPUT, EXIT_OK
 
 # in the order `flyfish-mj --help` lists them
-COMMANDS = (simulate, view, params, bench, reproduce, validate, inspect, render, sweep, plot_sweep)
+COMMANDS = (simulate, view, params, bench, reproduce, validate, inspect, render, sweep, plot_sweep, baselines)
 
 
 class _Parser(argparse.ArgumentParser):

@@ -4,7 +4,8 @@ Both start at the exit instant of the paper's experiments (scenario.kind "glide"
 pitched at the exit angle with its lowest point at the surface, moving along its body axis at
 the exit speed, motor off, wings open at the start opening); exit angle and speed are drawn
 uniformly from the ranges given to the constructor or to reset(options=...) (a number fixes it).
-Spaces and actuator limits: envs/base.py.
+Spaces, actuator limits, the envelope and the residual mode: envs/base.py; the randomisation
+factors (a sea, wind, the robot's mass and CG, ...): envs/domain.py.
 """
 
 from __future__ import annotations
@@ -15,46 +16,62 @@ from typing import Any
 import numpy as np
 
 from ..params import Params
-from .base import FlyfishEnv
+from .base import EXIT_SPEED_MAX, FlyfishEnv, command_to_action
 
 
 def _range(name: str, value, lo: float, hi: float) -> tuple[float, float]:
-    """Returns a validated (low, high) range from a number or a pair."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        arr = None
-    if arr is None or arr.shape not in ((), (2,)):
-        raise ValueError(f"{name} must be a number or a (low, high) pair, got {value!r}")
+    """Returns a validated (low, high) range from a number or a pair (of real numbers: not a
+    bool or a string)."""
+    arr = None
+    if not isinstance(value, (str, bytes, bool, np.bool_)):
+        try:
+            arr = np.asarray(value)
+        except (TypeError, ValueError):
+            arr = None
+    if arr is None or arr.dtype.kind not in "fiu" or arr.shape not in ((), (2,)):
+        raise ValueError(f"{name} must be a number or a (low, high) pair within {lo:g} .. {hi:g}, got {value!r}")
     a, b = (float(arr), float(arr)) if arr.shape == () else (float(arr[0]), float(arr[1]))
     if not (math.isfinite(a) and math.isfinite(b) and lo <= a <= b <= hi):
         raise ValueError(f"{name} = {value!r} is not allowed: low <= high within {lo:g} .. {hi:g}")
     return a, b
 
 
-LIMITS = {"exit_angle_deg": (1.0, 89.0), "exit_speed": (1.0, 40.0), "initial_wing_deg": (0.0, 90.0)}
+# deg, m/s, deg; the exit speed within the envelope (base.EXIT_SPEED_MAX)
+LIMITS = {"exit_angle_deg": (1.0, 89.0), "exit_speed": (1.0, EXIT_SPEED_MAX), "initial_wing_deg": (0.0, 90.0)}
 
 
 class GlideEnv(FlyfishEnv):
     """Fly as far as possible from the exit: wings and pelvic fins, motor off.
 
-    Start: the paper-mode exit at exit_angle_deg (deg, default drawn from 25..45) and exit_speed
-    (m/s, default 9..11), wings open at initial_wing_deg (default 90; syringes at rest at that
-    volume). Reward: the horizontal distance the CG gains from its start each step, so the return
-    is the glide distance (metric glide_distance_m: until the CG first comes back down to its
-    start height, found between ticks on the cubic through the ticks). Terminated then (or on
-    divergence); truncated at max_episode_s (default 5 s). info: distance_m, exit_angle_deg,
-    exit_speed_mps, and at the end metrics (the run's simulate metrics), events, status.
-    reset options: exit_angle_deg, exit_speed, initial_wing_deg (a number or a range), observers.
+    Start: the paper-mode exit at exit_angle_deg (deg, default drawn from 25..45, within 1..89)
+    and exit_speed (m/s, default 9..11, within 1..15), wings open at initial_wing_deg (default 90;
+    syringes at rest at that volume). Reward: the horizontal distance the CG gains from its start
+    each step, so the return is the glide distance (metric glide_distance_m: until the CG first
+    comes back down to its start height, found between ticks on the cubic through the ticks).
+    Terminated then (or on divergence, or at a limit of the envelope); truncated at max_episode_s
+    (default 5 s). Reference command (residual mode): the open loop, wings held at
+    initial_wing_deg, fins level. info: distance_m, exit_angle_deg, exit_speed_mps, and at the end
+    metrics (the run's simulate metrics), events, status. reset options: exit_angle_deg,
+    exit_speed, initial_wing_deg (a number or a range), the randomisation factors, observers.
+    params: scenario.ground_effect and (in waves) scenario.wave_phase are read; the exit comes
+    from the arguments above.
     """
 
     task_options = ("exit_angle_deg", "exit_speed", "initial_wing_deg")
+    scenario_keys = ("ground_effect", "wave_phase")
+    set_by = {"duration": "max_episode_s", "discharge_angle": "exit_angle_deg", "speed": "exit_speed",
+              "wing_angle": "initial_wing_deg"}
 
     def __init__(self, *, exit_angle_deg=(25.0, 45.0), exit_speed=(9.0, 11.0), initial_wing_deg=90.0,
                  max_episode_s: float = 5.0, **kwargs):
-        super().__init__(max_episode_s=max_episode_s, **kwargs)
         given = {"exit_angle_deg": exit_angle_deg, "exit_speed": exit_speed, "initial_wing_deg": initial_wing_deg}
         self.ranges = {k: _range(k, v, *LIMITS[k]) for k, v in given.items()}
+        super().__init__(max_episode_s=max_episode_s, **kwargs)
+        f = self.factors
+        sea = (f["sea_hs"] is not None and f["sea_hs"][1] > 0.0) or self.params.waves.kind != "none"
+        if self.params.scenario.wave_phase != "none" and not sea:
+            raise ValueError(f"scenario.wave_phase = {self.params.scenario.wave_phase!r} has no effect in still "
+                             "water: give sea_hs > 0 (or params with waves)")
 
     def _draw(self, options: dict[str, Any]) -> dict[str, float]:
         out = {}
@@ -96,6 +113,11 @@ class GlideEnv(FlyfishEnv):
         return {"distance_m": self._d, "exit_angle_deg": self.start["exit_angle_deg"],
                 "exit_speed_mps": self.start["exit_speed"]}
 
+    def reference_action(self) -> np.ndarray:
+        """Returns the open-loop command: the wings held at the start opening, the fins level
+        (the paper's glides; with an exit at 35 deg and 10 m/s, E1's 11.01 m)."""
+        return command_to_action(self.start["initial_wing_deg"], 0.0)
+
 
 class EscapeEnv(GlideEnv):
     """From the apex of a glide, get back to the water in the shortest horizontal distance (the
@@ -110,7 +132,7 @@ class EscapeEnv(GlideEnv):
     time from the exit, default 6 s). info adds apex_height_m (above the start height),
     ballistic_distance_m (the drag- and lift-free fall from the apex at its horizontal speed:
     v sqrt(2 h / g)) and post_apex_distance_m so far. Folding at the apex is the action
-    command_to_action(0, 0).
+    command_to_action(0, 0): the reference command of the residual mode.
     """
 
     def __init__(self, *, exit_angle_deg=(10.0, 35.0), exit_speed=(9.0, 11.0), initial_wing_deg=90.0,
@@ -143,3 +165,7 @@ class EscapeEnv(GlideEnv):
         return {"post_apex_distance_m": self._d, "apex_height_m": self.apex_height,
                 "ballistic_distance_m": self.ballistic, "exit_angle_deg": self.start["exit_angle_deg"],
                 "exit_speed_mps": self.start["exit_speed"]}
+
+    def reference_action(self) -> np.ndarray:
+        """Returns the open-loop command: fold the wings at the apex, fins level (the paper's E3)."""
+        return command_to_action(0.0, 0.0)

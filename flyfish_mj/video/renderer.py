@@ -27,13 +27,15 @@ def camera_names(model: mujoco.MjModel) -> list[str]:
     return [model.camera(i).name for i in range(model.ncam)] + list(VIRTUAL_CAMERAS)
 
 
-def check_size(width: int, height: int) -> None:
-    """Raises ConfigError unless width, height are even pixel counts in [16, MAX_SIZE]."""
+def check_size(width: int, height: int, even: bool = True) -> None:
+    """Raises ConfigError unless width, height are pixel counts in [16, MAX_SIZE], even ones for
+    video (H.264 yuv420p)."""
     for name, v in (("width", width), ("height", height)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 16 <= v <= MAX_SIZE or v % 2:
-            raise ConfigError(
-                f"video {name} must be an even number of pixels in [16, {MAX_SIZE}] (H.264 yuv420p), got {v}"
-            )
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 16 <= v <= MAX_SIZE or (even and v % 2):
+            if even:
+                raise ConfigError(
+                    f"video {name} must be an even number of pixels in [16, {MAX_SIZE}] (H.264 yuv420p), got {v}")
+            raise ConfigError(f"frame {name} must be a number of pixels in [16, {MAX_SIZE}], got {v}")
 
 
 @dataclass
@@ -120,12 +122,13 @@ class _Sea:
 class SceneRenderer:
     """Offscreen renderer of one model through one camera; a context manager (always close it).
 
-    antialias: multisampling (model offsamples); None = on for GPUs, off for software GL.
+    antialias: multisampling (model offsamples); None = on for GPUs, off for software GL. even:
+    require even sizes (video frames; an environment's frames may be any size).
     """
 
     def __init__(self, model: mujoco.MjModel, width: int, height: int, camera: str = "track",
-                 antialias: bool | None = None):
-        check_size(width, height)
+                 antialias: bool | None = None, even: bool = True):
+        check_size(width, height, even)
         names = camera_names(model)
         if camera not in names:
             raise ConfigError(f"unknown camera {camera!r}; choose one of: {', '.join(names)}")

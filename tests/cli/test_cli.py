@@ -52,6 +52,9 @@ def test_float_json_has_hydrostatics(capsys):
     (["simulate", "--scenario", "float", "--discharge-angle", "30"], "scenario.kind is 'float'"),
     (["simulate", "--set", "scenario.hops=3"], "scenario.hops = 3 has no effect: scenario.kind is 'glide'"),
     (["sweep", "--out", "/tmp/flyfish_never", "--grid", "waves.period=2,3"], "waves.period = 2.0 has no effect"),
+    (["baselines", "--tasks", "swim"], "--tasks takes a comma list of glide, escape, mission"),
+    (["baselines", "--methods", "sac"], "--methods takes a comma list of random, reference, cmaes, ppo"),
+    (["baselines", "--ppo-steps", "3"], "--ppo-steps must be >= 64"),
 ])
 def test_bad_input_is_one_line_and_exit_2(args, match):
     p = run_cli(*args)
