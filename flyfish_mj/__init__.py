@@ -21,7 +21,7 @@ from .sim.simulate import Result, simulate  # noqa: E402
 from .sim.simulation import Simulation  # noqa: E402
 from .envs import register as _register_envs  # noqa: E402
 
-_register_envs()  # flyfish_mj/Glide-v0, Escape-v0, Mission-v0 (the classes load on first make)
+_register_envs()  # flyfish_mj/Glide-v0, Escape-v0, Mission-v0 and their variants (envs/__init__.py; the classes load on first make)
 
 __all__ = [
     "__version__", "ConfigError", "DivergenceError", "FlyfishError", "Params", "load_params", "load_model",

@@ -144,8 +144,9 @@ def _mission_policy(u: Sequence[float], step_s: float):
 
 
 def _mission_x0() -> np.ndarray:
-    from ..envs.mission import ScriptedMission
     import inspect
+
+    from ..envs.mission import ScriptedMission
 
     d = {k: v.default for k, v in inspect.signature(ScriptedMission).parameters.items()}
     return np.array([(d[name] - lo) / (hi - lo) for name, lo, hi in MISSION_BOUNDS])
@@ -156,6 +157,7 @@ def run_cmaes(task: str, seed: int, iterations: int | None = None, popsize: int 
     """Returns CMA-ES's best policy of one seed, its episode and the episodes spent."""
     import cma
 
+    from ..envs.base import command_to_action
     from . import controllers as ctl
 
     iterations = CMAES_ITERATIONS[task] if iterations is None else iterations
@@ -180,8 +182,6 @@ def run_cmaes(task: str, seed: int, iterations: int | None = None, popsize: int 
         def f(p):
             nonlocal steps
             pol = ctl.Policy(p, lay)
-            from ..envs.base import command_to_action
-
             ep = episode(env, lambda obs: command_to_action(*pol.commands(obs)))
             steps += ep["steps"]
             return -ep["return"]

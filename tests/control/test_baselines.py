@@ -58,6 +58,18 @@ def test_ppo_without_stable_baselines3_is_a_clear_error(tmp_path, monkeypatch):
     assert not (tmp_path / "glide").exists()
 
 
+def test_the_readme_table_is_the_committed_runs():
+    table = bl.collect(RUNS)
+    assert set(table) == set(bl.TASKS) and all(set(m) == set(bl.METHODS) for m in table.values())
+    md = bl.markdown(table)
+    assert md == (RUNS / "baselines.md").read_text()
+    assert md in (ROOT / "README.md").read_text()
+    # the check: PPO (at most 300k steps) beats the open loop on Glide at 35 deg / 10 m/s
+    ppo, ref = table["glide"]["ppo"], table["glide"]["reference"]
+    assert ppo["steps"] <= 300_000 and min(ppo["returns"]) > ref["mean"]
+    assert ref["mean"] == pytest.approx(11.0058, abs=1e-4)
+
+
 @pytest.mark.slow
 def test_the_registered_thresholds_are_the_reference_controllers_scores():
     measured = bl.thresholds()
