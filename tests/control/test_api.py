@@ -107,7 +107,7 @@ def test_a_copied_run_continues_exactly(kind):
         assert np.array_equal(out, runs[0][0]) and metrics == runs[0][1] and events == runs[0][2]
     for s in sims:
         s.close()
-    assert FluidCallback._installed == []
+    assert FluidCallback.live() == {"native": 0, "python": 0}  # every copy closed its callback
 
 
 def test_a_run_with_observers_is_not_copied(tmp_path):
