@@ -159,6 +159,32 @@ def _flatten(results) -> list[ast.stmt]:
     return out
 
 
+def _rebound_names(fn: ast.FunctionDef) -> set[str]:
+    """Returns the names a function binds more than once, or inside a loop (parameters count
+    as one binding)."""
+    count: dict[str, int] = {a.arg: 1 for a in fn.args.args + fn.args.kwonlyargs}
+    in_loop: set[str] = set()
+
+    def stores(target):
+        return [n.id for n in ast.walk(target) if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store)]
+
+    def walk(node, loop):
+        for child in ast.iter_child_nodes(node):
+            names = []
+            if isinstance(child, (ast.Assign, ast.AugAssign, ast.AnnAssign)):
+                for t in (child.targets if isinstance(child, ast.Assign) else [child.target]):
+                    names += stores(t)
+            elif isinstance(child, ast.For):
+                names += stores(child.target)
+            for n in names:
+                count[n] = count.get(n, 0) + 1
+                if loop:
+                    in_loop.add(n)
+            walk(child, loop or isinstance(child, (ast.For, ast.While)))
+    walk(fn, False)
+    return {n for n, c in count.items() if c > 1} | in_loop
+
+
 def _bound_names(fn: ast.FunctionDef) -> set[str]:
     """Returns the names a function binds (arguments, assignment and loop targets)."""
     names = {a.arg for a in fn.args.args + fn.args.kwonlyargs}
@@ -177,7 +203,7 @@ class _Program:
         self.functions: dict[tuple[str, str], ast.FunctionDef] = {}
         for n, tree in self.trees.items():
             for node in tree.body:
-                if isinstance(node, ast.FunctionDef) and _is_kernel(node):
+                if isinstance(node, ast.FunctionDef) and _is_kernel(node, self.modules[n]):
                     self.functions[(n, node.name)] = node
         self._by_object = {id(getattr(self.modules[k[0]], k[1])): k for k in self.functions}
         self.params = {k: [_UNSEEN] * len(f.args.args) for k, f in self.functions.items()}
@@ -202,6 +228,11 @@ class _Program:
         raise RuntimeError("flyfish_mj.sim.warp_kernel: the kinds of the kernel's values did not settle")
 
 
+class WarpGenerationError(RuntimeError):
+    """The physics source uses a construct the Warp rewrite cannot carry over (the message says
+    which function and what to write instead)."""
+
+
 class _ToWarp(ast.NodeTransformer):
     """Rewrites one kernel function (see the module docstring). It follows which values are ints
     and which floats (literals, int()/float(), range() loop variables, module constants, math.*,
@@ -219,6 +250,12 @@ class _ToWarp(ast.NodeTransformer):
         self.kinds: dict[str, object] = {}
         self.unrolled: list[str] = []  # enclosing loop variables over constant ranges (Warp unrolls them)
         self.returned = _UNSEEN
+        # tuples bound more than once are kept as scalars (name__0, name__1, ...): Warp can neither
+        # rebind a tuple variable nor merge two tuples where branches meet
+        self.rebound = _rebound_names(self.fn)
+        self.scalar: dict[str, int] = {}
+        self.temps = 0
+        self._in_loop = 0
 
     def rewrite(self, fn: ast.FunctionDef) -> ast.FunctionDef:
         """Returns fn rewritten for Warp (and records what its calls pass and it returns)."""
@@ -234,9 +271,42 @@ class _ToWarp(ast.NodeTransformer):
             self.kinds[a.arg] = None if kind == _UNSEEN else kind
             a.annotation = ast.Name(id="_Any", ctx=ast.Load())
         fn.args.defaults = new_defaults
-        fn.body = _flatten(self.visit(stmt) for stmt in fn.body)
+        unpack = []
+        for a in args:  # a tuple parameter the body rebinds: its elements into scalars first
+            kind = self.kinds.get(a.arg)
+            if a.arg in self.rebound and isinstance(kind, tuple):
+                target = self._scalar_target(a.arg, kind)
+                unpack.append(ast.Assign(targets=[target], value=ast.Name(id=a.arg, ctx=ast.Load())))
+        body = [stmt for stmt in fn.body
+                if not (isinstance(stmt, ast.Expr) and isinstance(stmt.value, ast.Constant))]  # (the docstring)
+        doc = fn.body[:1] if len(body) < len(fn.body) else []
+        fn.body = doc + unpack + _flatten(self.visit(stmt) for stmt in body)
         fn.returns = None
         return fn
+
+    # -- tuples kept as scalars ------------------------------------------------------------------
+    def _scalar_target(self, name: str, kind) -> ast.Tuple:
+        """Returns the store target (name__0, ..., name__k) of a tuple name kept as scalars."""
+        n = len(kind[1])
+        if self.scalar.setdefault(name, n) != n:
+            raise WarpGenerationError(f"{self.key[0]}.{self.key[1]}: {name} is bound to tuples of different lengths")
+        for i, k in enumerate(kind[1]):
+            self._bind(f"{name}__{i}", k)
+        return ast.Tuple(elts=[ast.Name(id=f"{name}__{i}", ctx=ast.Store()) for i in range(n)], ctx=ast.Store())
+
+    def _scalar_load(self, name: str) -> ast.Tuple:
+        elts = [self.visit(ast.Name(id=f"{name}__{i}", ctx=ast.Load())) for i in range(self.scalar[name])]
+        return self._mark(ast.Tuple(elts=elts, ctx=ast.Load()), ("tuple", tuple(self._kind(e) for e in elts)))
+
+    def _scalar_target_of(self, target: ast.expr, kind):
+        """Returns the store target for a Name target that is (or becomes) a tuple kept as
+        scalars, else None."""
+        if isinstance(target, ast.Name) and (target.id in self.scalar or (
+                target.id in self.rebound and isinstance(kind, tuple))):
+            if not isinstance(kind, tuple):
+                kind = ("tuple", (None,) * self.scalar[target.id])
+            return self._scalar_target(target.id, kind)
+        return None
 
     # -- kinds ---------------------------------------------------------------------------------
     @staticmethod
@@ -301,6 +371,8 @@ class _ToWarp(ast.NodeTransformer):
     def visit_Name(self, node: ast.Name):
         if not isinstance(node.ctx, ast.Load):
             return node
+        if node.id in self.scalar:
+            return self._scalar_load(node.id)
         if node.id in self.locals:
             kind = self.kinds.get(node.id)
             return self._mark(node, None if kind == _UNSEEN else kind)
@@ -318,6 +390,20 @@ class _ToWarp(ast.NodeTransformer):
         return self._mark(node, ("tuple", tuple(self._kind(e) for e in node.elts)))
 
     def visit_Subscript(self, node: ast.Subscript):
+        if isinstance(node.value, ast.Name) and node.value.id in self.scalar and isinstance(node.ctx, ast.Load):
+            name, n = node.value.id, self.scalar[node.value.id]
+            index = node.slice
+            if isinstance(index, ast.Constant) and isinstance(index.value, int) and -n <= index.value < n:
+                return self.visit(ast.Name(id=f"{name}__{index.value % n}", ctx=ast.Load()))
+            if isinstance(index, ast.Name) and index.id in self.unrolled:  # g[i], i a constant: one branch
+                out = ast.Name(id=f"{name}__{n - 1}", ctx=ast.Load())
+                for i in range(n - 2, -1, -1):
+                    test = ast.Compare(left=ast.Name(id=index.id, ctx=ast.Load()), ops=[ast.Eq()],
+                                       comparators=[ast.Constant(i)])
+                    out = ast.IfExp(test=test, body=ast.Name(id=f"{name}__{i}", ctx=ast.Load()), orelse=out)
+                return self.visit(out)
+            raise WarpGenerationError(f"{self.key[0]}.{self.key[1]}: the rebound tuple {name} is indexed by "
+                                      f"{ast.unparse(index)}, not a constant")
         self.generic_visit(node)
         base = self._kind(node.value)
         if base == "array":
@@ -456,14 +542,31 @@ class _ToWarp(ast.NodeTransformer):
         else:
             node.value = value = variable(value)
         kind = self._kind(value)
-        for t in node.targets:
-            if isinstance(t, ast.Name):
+        before: list[ast.stmt] = []
+        after: list[ast.stmt] = []
+        for ti, t in enumerate(node.targets):
+            scalar = self._scalar_target_of(t, kind)
+            if scalar is not None:
+                node.targets[ti] = scalar
+            elif isinstance(t, ast.Name):
                 self._bind(t.id, kind)
             elif isinstance(t, ast.Tuple):
                 elts = kind[1] if isinstance(kind, tuple) and len(kind[1]) == len(t.elts) else (None,) * len(t.elts)
-                for e, k in zip(t.elts, elts):
-                    if isinstance(e, ast.Name):
+                for ei, (e, k) in enumerate(zip(t.elts, elts)):
+                    scalar = self._scalar_target_of(e, k)
+                    if scalar is not None:  # x, g = f(): g through a temporary (bound once: not in a loop)
+                        if self.unrolled or self._in_loop:
+                            raise WarpGenerationError(
+                                f"{self.key[0]}.{self.key[1]}: the rebound tuple {e.id} is unpacked from a "
+                                "tuple inside a loop (Warp cannot rebind the temporary): return its elements")
+                        self.temps += 1
+                        temp = f"_flyfish_t{self.temps}"
+                        t.elts[ei] = ast.Name(id=temp, ctx=ast.Store())
+                        after.append(ast.Assign(targets=[scalar], value=ast.Name(id=temp, ctx=ast.Load())))
+                    elif isinstance(e, ast.Name):
                         self._bind(e.id, k)
+        if after:
+            return before + [node] + after
         targets = [self.visit(t) for t in node.targets]
         if len(targets) == 1:
             node.targets = targets
@@ -504,8 +607,10 @@ class _ToWarp(ast.NodeTransformer):
             node.iter = self.visit(it)
         if unrolled:
             self.unrolled.append(node.target.id)
+        self._in_loop += 1
         node.body = _flatten(self.visit(s) for s in node.body)
         node.orelse = _flatten(self.visit(s) for s in node.orelse)
+        self._in_loop -= 1
         if unrolled:
             self.unrolled.pop()
         return node
@@ -521,19 +626,24 @@ class _ToWarp(ast.NodeTransformer):
 
     def visit_While(self, node: ast.While):
         node.test = self.visit(node.test)
+        self._in_loop += 1
         node.body = _flatten(self.visit(s) for s in node.body)
         node.orelse = _flatten(self.visit(s) for s in node.orelse)
+        self._in_loop -= 1
         return node
 
 
-def _is_kernel(fn: ast.FunctionDef) -> bool:
-    return any(isinstance(d, ast.Name) and d.id == "kernel" for d in fn.decorator_list)
+def _is_kernel(fn: ast.FunctionDef, module: types.ModuleType) -> bool:
+    """Returns True for a function physics/_kernel.py recorded (whichever of its decorators)."""
+    return id(getattr(module, fn.name, None)) in {id(f) for f in _kernel.KERNEL_FUNCTIONS}
 
 
 def _rewrite_import(node: ast.ImportFrom, kernel_mods: set[str], pkg: str) -> list[ast.stmt]:
     """Points a relative import at the generated package (kernel modules) or the installed one."""
-    if node.level == 1 and node.module == "_kernel":
-        return []
+    if node.level == 1 and node.module == "_kernel":  # its decorators (kernel, inline, ...): Warp functions
+        return [ast.Assign(targets=[ast.Name(id=a.asname or a.name, ctx=ast.Store())],
+                           value=ast.Attribute(value=ast.Name(id="wp", ctx=ast.Load()), attr="func", ctx=ast.Load()))
+                for a in node.names if a.name != "KERNEL_FUNCTIONS"]
     if node.level == 1 and node.module is None:  # from . import a, b as c
         out = []
         for alias in node.names:
@@ -554,7 +664,6 @@ functions as Warp functions in {precision} (do not edit)."""
 import warp as wp
 from typing import Any as _Any
 _F = wp.{precision}
-kernel = wp.func
 '''
 
 
@@ -575,7 +684,7 @@ def warp_sources(precision: str, pkg: str) -> dict[str, str]:
                 body.extend(_rewrite_import(node, set(names), pkg))
             elif isinstance(node, ast.ImportFrom) and node.module == "__future__":
                 continue
-            elif isinstance(node, ast.FunctionDef) and _is_kernel(node):
+            elif isinstance(node, ast.FunctionDef) and _is_kernel(node, program.modules[name]):
                 body.append(_ToWarp(program, (name, node.name)).rewrite(node))
             else:
                 body.append(node)

@@ -121,7 +121,9 @@ class _Float32Start(Simulation):
 
 
 def _metrics(result) -> dict[str, float]:
-    return {k: float(v) for k, v in result.metrics.items() if isinstance(v, (int, float)) and v is not None}
+    """Returns the result's numeric metrics but the entry peaks (see the module docstring)."""
+    return {k: float(v) for k, v in result.metrics.items()
+            if isinstance(v, (int, float)) and v is not None and "peak" not in k}
 
 
 def run_study(cases=CASES, device: str | None = "cpu", progress=None) -> dict:
