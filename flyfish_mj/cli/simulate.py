@@ -12,7 +12,11 @@ from ..errors import ConfigError
 from .args import EXIT_DIVERGED, EXIT_OK, add_param_args, add_scenario_args, params_from_args
 
 
-LIVE_DEFAULTS = {"host": "127.0.0.1", "port": 8765, "live_rate": 1.0, "live_wait": 30.0, "live_linger": 1.0}
+LIVE_DEFAULTS = {"host": "127.0.0.1", "port": 8765, "live_rate": 1.0, "live_wait": 30.0, "live_linger": -1.0}
+LOG_RATE_HELP = ("MCAP and --live sample rate: the control rate over a whole number, 250/N Hz at the 4 ms control "
+                 "period (250, 125, 83.33, 62.5, 50, 41.67, ...); any other rate is refused (default: 50 Hz, the "
+                 "fastest within the 60 Hz above which Foxglove warns of high-frequency topics; 250: every "
+                 "control tick)")
 
 
 def register(sub: Any) -> None:
@@ -23,7 +27,7 @@ def register(sub: Any) -> None:
     add_param_args(p)
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--mcap", type=Path, metavar="PATH", help="write the run to an MCAP file (Foxglove)")
-    p.add_argument("--log-rate", type=float, default=250.0, metavar="HZ", help="MCAP and --live sample rate, at most the control rate (default 250 Hz: every control tick)")
+    p.add_argument("--log-rate", type=float, metavar="HZ", help=LOG_RATE_HELP)
     p.add_argument("--video", type=Path, metavar="PATH", help="render an MP4 of the run (offscreen, EGL)")
     p.add_argument("--camera", default="track",
                    help="video camera: track (follows the CG), side (fixed, whole glide), follow (pans) or a camera name")
@@ -35,14 +39,17 @@ def register(sub: Any) -> None:
     lv.add_argument("--live", action="store_true",
                     help="serve the run live to Foxglove (Open connection -> Foxglove WebSocket), paced to real time")
     lv.add_argument("--host",
-                    help="interface to serve on (default 127.0.0.1: this machine only; 0.0.0.0: every interface)")
+                    help="interface to serve on (default 127.0.0.1: this machine only; 0.0.0.0: every interface, "
+                         "so anyone who can reach the port can watch; it prints the addresses to open)")
     lv.add_argument("--port", type=int, help="first port to try (default 8765; the next ones if in use)")
     lv.add_argument("--live-rate", type=float, metavar="FACTOR",
                     help="simulated seconds per wall second (default 1: real time; 0: as fast as it runs)")
     lv.add_argument("--live-wait", type=float, metavar="S",
                     help="wait up to S seconds for a client before the run starts (default 30; 0: start at once)")
     lv.add_argument("--live-linger", type=float, metavar="S",
-                    help="keep serving S seconds after the run (default 1)")
+                    help="after the run, keep serving at most S seconds while a client is connected (default: "
+                         "until it disconnects or Ctrl-C; Foxglove shows 'Connection failed' when the server stops "
+                         "under it)")
     p.set_defaults(func=run)
 
 
@@ -76,16 +83,19 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError(f"--port must be 0 ... 65535 (0: any free port), got {args.port}")
         if not (args.live_rate >= 0.0 and args.live_rate < float("inf")):
             raise ConfigError(f"--live-rate must be a number >= 0 (0: no pacing), got {args.live_rate}")
-        for flag, v in (("--live-wait", args.live_wait), ("--live-linger", args.live_linger)):
+        for flag, v in (("--live-wait", args.live_wait),) + ((("--live-linger", args.live_linger),)
+                                                               if args.live_linger != -1.0 else ()):
             if not (v >= 0.0 and v < float("inf")):
                 raise ConfigError(f"{flag} must be a number of seconds >= 0, got {v}")
     for path in (args.mcap, args.video):
         if path is not None:
             check_writable(path)
-    if (args.mcap is not None or args.live) and not (0.0 < args.log_rate <= 1.0 / params.sim.timestep):
-        raise ConfigError(
-            f"--log-rate must be in (0, {1.0 / params.sim.timestep:g}] Hz (the physics rate), got {args.log_rate}"
-        )
+    if args.log_rate is not None and args.mcap is None and not args.live:
+        raise ConfigError("--log-rate applies only with --mcap or --live")
+    if args.mcap is not None or args.live:
+        from ..mcap.rate import check_rate
+
+        check_rate(args.log_rate, (params.sim.control_period,))
     if args.mcap is not None:
         from ..mcap.logger import McapLogger
 
@@ -101,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
         from ..sim.simulate import prepare, resolve
 
         live = LiveStreamer(args.host, args.port, rate=args.live_rate or None, log_rate_hz=args.log_rate,
-                            wait_s=args.live_wait, linger_s=args.live_linger)
+                            wait_s=args.live_wait, linger_s=None if args.live_linger == -1.0 else args.live_linger)
         live.open(prepare(resolve(params))[0])  # bound before the run: a port problem costs nothing
         observers.append(live)
     try:

@@ -10,6 +10,7 @@ from typing import Any
 from ..errors import ConfigError
 from ..params import apply_overrides
 from .args import EXIT_OK, add_param_args, params_from_args
+from .simulate import LOG_RATE_HELP
 
 
 def register(sub: Any) -> None:
@@ -31,7 +32,7 @@ def register(sub: Any) -> None:
     p.add_argument("--backend", choices=("local", "dask"), default="local", help="local processes or Dask distributed")
     p.add_argument("--address", metavar="tcp://HOST:PORT", help="Dask scheduler (default: start a LocalCluster)")
     p.add_argument("--mcap", action="store_true", help="also write DIR/runs/<hash>.mcap per run")
-    p.add_argument("--log-rate", type=float, default=250.0, metavar="HZ", help="MCAP log rate, at most the physics rate (default 250 Hz: every control tick)")
+    p.add_argument("--log-rate", type=float, metavar="HZ", help=LOG_RATE_HELP.replace("MCAP and --live", "MCAP"))
     p.add_argument("--force", action="store_true", help="replace a differing DIR/sweep.json")
     p.add_argument("--dry-run", action="store_true", help="validate and list the runs; run nothing")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -79,11 +80,22 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("--address needs --backend dask")
     plan = plan_sweep(base, grid, args.out)
     mcap_rate = None
+    if args.log_rate is not None and not args.mcap:
+        raise ConfigError("--log-rate applies only with --mcap")
     if args.mcap:
-        top = min(1.0 / apply_overrides(base, p).sim.timestep for p in plan.points)
-        if not 0.0 < args.log_rate <= top:
-            raise ConfigError(f"--log-rate must be in (0, {top:g}] Hz (the physics rate), got {args.log_rate}")
+        from ..mcap.rate import check_rate
+
+        periods = {apply_overrides(base, p).sim.control_period for p in plan.points}
+        check_rate(args.log_rate, periods)
         mcap_rate = args.log_rate
+        if mcap_rate is None:  # the default rate, the same for every point
+            from ..mcap.rate import default_rate
+
+            defaults = {default_rate(dt) for dt in periods}
+            if len(defaults) > 1:
+                raise ConfigError("--mcap: the runs' control periods give different default log rates "
+                                  f"({', '.join(f'{r:.4g}' for r in sorted(defaults))} Hz); give --log-rate HZ")
+            mcap_rate = defaults.pop()
     if args.dry_run:
         done = sum(load_run(plan, h) is not None for h in plan.first)
         print(f"{len(plan.points)} runs ({len(plan.first)} distinct) over {', '.join(grid.keys)} "

@@ -23,7 +23,7 @@ from ..physics.breakdown import SCALAR_OFFSET as _SCA
 from ..physics.breakdown import SIZE as N_BREAKDOWN
 from ..physics.breakdown import VECTOR_OFFSET as _VEC
 from ..physics.breakdown import VECTORS as BREAKDOWN_VECTORS
-from .scene import ARROWS, FORCE_SCALE, LEVEL_FRAME, WORLD, WaterPatch, force_arrows, tf_layout
+from .scene import ARROWS, LEVEL_FRAME, WORLD, WaterPatch, force_arrows, tf_layout
 
 ATMOSPHERE_PA = 101325.0  # Pa, standard atmosphere at the surface (ISA)
 _DEG = 180.0 / math.pi
@@ -34,6 +34,11 @@ _NVEC = len(BREAKDOWN_VECTORS)
 assert [_VEC[k] for k in BREAKDOWN_VECTORS] == list(range(0, 3 * _NVEC, 3))  # vectors lead the breakdown
 _STATE_TAIL = [_SCA[k] for k in ("wet_fraction", "h_over_b_left", "h_over_b_right", "k_lift_left", "k_lift_right",
                                  "k_drag_left", "k_drag_right", "surface_z")]
+
+
+def has_waves(sea) -> bool:
+    """Returns True when a run's fluid constants (sea) hold a sea of non-zero height."""
+    return sea is not None and int(sea[L.C_WAVE_N]) > 0 and sea[L.C_WAVE_AMAX] > 0.0
 
 
 def varint(n: int) -> bytes:
@@ -113,14 +118,11 @@ def _template(fields) -> str:
 class SampleBatch:
     """Up to `size` raw log samples of one run, and their encoding into messages."""
 
-    def __init__(self, model: mujoco.MjModel, ix, rho_g: float, size: int = 32, force_scale: float = FORCE_SCALE,
-                 sea=None):
+    def __init__(self, model: mujoco.MjModel, ix, rho_g: float, size: int = 32, sea=None):
         self.size = size
         # a sea of zero height is still water in the file too: no moving surface to draw
-        self.water_patch = (WaterPatch(sea) if sea is not None and int(sea[L.C_WAVE_N]) > 0 and sea[L.C_WAVE_AMAX] > 0.0
-                            else None)
+        self.water_patch = WaterPatch(sea) if has_waves(sea) else None
         self.water = [False] * size
-        self.force_scale = force_scale
         self.n = 0
         self.t = np.zeros(size)
         self.q = np.zeros((size, model.nq))
@@ -146,6 +148,12 @@ class SampleBatch:
         names = [n for n, _ in sch.STATE_FIELDS]
         k = names.index("phase")
         self._state_pre = _template(sch.STATE_FIELDS[:k])[:-1] + ',"phase":'
+        # the flow angles where the airspeed is too low for them to mean anything: left out, with
+        # the row's tuple cut around them (sch.ALPHA_MIN_AIRSPEED)
+        self._ia = names.index("alpha_deg")
+        assert names[self._ia + 1] == "beta_deg" and self._ia < k
+        fields_na = [(n, d) for n, d in sch.STATE_FIELDS[:k] if n not in ("alpha_deg", "beta_deg")]
+        self._state_pre_na = _template(fields_na)[:-1] + ',"phase":'
         self._state_post = "," + _template(sch.STATE_FIELDS[k + 1:])[1:]
         self._forces_t = _template(sch.FORCES_FIELDS)
         self._sensors_t = _template(self.sensor_fields)
@@ -220,6 +228,7 @@ class SampleBatch:
         r20, r21, r22 = 2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)
         r00, r10 = 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z)
         codes = np.array([sch.PHASE_CODES.get(p, -1) for p in self.phase[:n]], dtype=float)
+        no_alpha = (B[:, _SCA["airspeed"]] < sch.ALPHA_MIN_AIRSPEED).tolist()
         state = np.column_stack((
             T, root[:, :3], V, np.linalg.norm(V, axis=1), B[:, _SCA["airspeed"]], B[:, _SCA["water_speed"]],
             B[:, _SCA["alpha"]] * _DEG, B[:, _SCA["beta"]] * _DEG,
@@ -246,7 +255,7 @@ class SampleBatch:
         ok["tf"] = np.isfinite(P).all(axis=(1, 2))
         skipped = not all(v.all() for v in ok.values())
         ns = np.rint(T * 1e9).astype(np.int64).tolist()
-        k = self._nstate_pre
+        k, ia = self._nstate_pre, self._ia
         rows = {"state": state.tolist(), "forces": forces.tolist(), "sensors": sensors.tolist(),
                 "qpos": qpos.tolist(), "tf": np.round(P, TF_DECIMALS).tolist()}
         okl = {key: v.tolist() for key, v in ok.items()}
@@ -260,8 +269,9 @@ class SampleBatch:
                 ph = self._phase_json.get(self.phase[i])
                 if ph is None:
                     ph = self._phase_json[self.phase[i]] = json.dumps(self.phase[i])
-                out.append(("/state", t_ns, (self._state_pre % tuple(r[:k]) + ph
-                                             + self._state_post % tuple(r[k:])).encode()))
+                pre = (self._state_pre_na % tuple(r[:ia] + r[ia + 2:k]) if no_alpha[i]
+                       else self._state_pre % tuple(r[:k]))
+                out.append(("/state", t_ns, (pre + ph + self._state_post % tuple(r[k:])).encode()))
             if okl["forces"][i]:
                 out.append(("/forces", t_ns, (self._forces_t % tuple(rows["forces"][i])).encode()))
             if okl["sensors"][i]:
@@ -270,8 +280,7 @@ class SampleBatch:
                 out.append(("/mujoco/qpos", t_ns, (self._qpos_t % tuple(rows["qpos"][i])).encode()))
             if self.arrow[i] and okl["tf"][i]:
                 points, vectors = self._arrow_inputs(i, P[i])
-                out.append(("/scene/forces", t_ns,
-                            force_arrows(t_ns, points, vectors, self.force_scale).SerializeToString()))
+                out.append(("/scene/forces", t_ns, force_arrows(t_ns, points, vectors).SerializeToString()))
             if self.water[i] and okl["tf"][i]:
                 x, y = P[i][self.root_index][:2]
                 out.append(("/scene/water", t_ns, self.water_patch.update(t_ns, float(x), float(y)).SerializeToString()))
@@ -279,13 +288,17 @@ class SampleBatch:
         return out, skipped
 
     def _arrow_inputs(self, i: int, poses: np.ndarray) -> tuple[dict, dict]:
-        """Returns (application points m, world vectors N) of row i's force arrows: the CG, the
-        centre of buoyancy and the propeller site."""
+        """Returns (application points m, vectors N) of row i's force arrows in the level frame
+        (scene.LEVEL_FRAME: origin at the root, axes the world's turned by the yaw): the CG (the
+        root's origin), the centre of buoyancy and the propeller site."""
         b = self.b[i]
-        cg = poses[self.root_index, :3]
+        lv = poses[-1]  # world -> level: position, then (qw, 0, 0, qz) of the yaw
+        c, s = lv[3] * lv[3] - lv[6] * lv[6], 2.0 * lv[3] * lv[6]  # cos, sin of the yaw
+        R = np.array(((c, s, 0.0), (-s, c, 0.0), (0.0, 0.0, 1.0)))  # level_R_world
         wv = self._world_vec[i]
-        vectors = {name: tuple(wv[_VEC[name] // 3].tolist()) for name, _ in ARROWS}
-        points = {name: tuple(cg.tolist()) for name, _ in ARROWS}
-        points["buoyancy"] = (float(b[_SCA["cob_x"]]), float(b[_SCA["cob_y"]]), float(b[_SCA["cob_z"]]))
-        points["thrust"] = tuple(self.prop[i].tolist())
+        vectors = {name: tuple((R @ wv[_VEC[name] // 3]).tolist()) for name, _ in ARROWS}
+        points = {name: (0.0, 0.0, 0.0) for name, _ in ARROWS}
+        cob = np.array((b[_SCA["cob_x"]], b[_SCA["cob_y"]], b[_SCA["cob_z"]]))
+        points["buoyancy"] = tuple((R @ (cob - lv[:3])).tolist())
+        points["thrust"] = tuple((R @ (self.prop[i] - lv[:3])).tolist())
         return points, vectors

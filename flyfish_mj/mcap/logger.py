@@ -1,6 +1,7 @@
 """MCAP logging of a run for Foxglove (docs/spec.md §7): the `McapLogger` observer, its bench and CLI.
 
-`McapLogger(path, rate_hz=250)` is an Observer of `simulate()`. It writes `PATH.part` beside
+`McapLogger(path, rate_hz=None)` is an Observer of `simulate()` (rate: flyfish_mj.mcap.rate; None,
+the default, is the fastest rate within Foxglove's 60 Hz display limit: 50 Hz). It writes `PATH.part` beside
 PATH and renames it onto PATH when the run finishes, so PATH is always a complete file. A run
 stopped by an exception, Ctrl-C or SIGTERM is closed by `close(interrupted=True)` (the logger
 is also a context manager, and turns SIGINT/SIGTERM into KeyboardInterrupt after closing): the
@@ -25,7 +26,6 @@ from typing import Any
 import mcap
 import mujoco
 from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
-from foxglove_schemas_protobuf.Log_pb2 import Log
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
@@ -33,10 +33,14 @@ from . import scene as scene
 from . import schemas as sch
 
 from ..errors import ConfigError
-from .batch import SampleBatch
+from . import rate as rates
+from .batch import SampleBatch, has_waves
+from .events import EventLog, finished_line, run_line
 from ..outputs import check_writable
 
-ARROW_RATE_HZ = 20.0  # force arrows redraw at most this often: the 3D panel needs no more
+# force arrows redraw at most this often (at the default log rate: with every sample, at /tf's
+# times); they are drawn in the moving level frame, so they stay on the robot in between
+ARROW_RATE_HZ = 50.0
 WATER_RATE_HZ = 12.5  # the moving water surface (waves) redraws this often: smooth in playback, ~30 KB a frame
 BATCH_TICKS = 128  # log ticks encoded together (0.51 s at 250 Hz): numpy work amortised
 # The writer keeps the open chunk in memory and writes it whole, so a SIGKILL loses the open
@@ -71,17 +75,17 @@ def water_z(C) -> float:
 class McapLogger:
     """Observer that writes a run to an MCAP file (see module docstring); rate_hz in Hz."""
 
-    def __init__(self, path: Path | str, rate_hz: float = 250.0, *, arrow_rate_hz: float = ARROW_RATE_HZ,
-                 force_scale: float = scene.FORCE_SCALE, handle_signals: bool = True):
-        if not (isinstance(rate_hz, (int, float)) and math.isfinite(rate_hz) and rate_hz > 0.0):
+    def __init__(self, path: Path | str, rate_hz: float | None = None, *, arrow_rate_hz: float = ARROW_RATE_HZ,
+                 handle_signals: bool = True):
+        if rate_hz is not None and not (isinstance(rate_hz, (int, float)) and math.isfinite(rate_hz) and rate_hz > 0.0):
             raise ConfigError(f"MCAP log rate must be a number > 0 Hz, got {rate_hz!r}")
         if not (isinstance(arrow_rate_hz, (int, float)) and math.isfinite(arrow_rate_hz) and arrow_rate_hz > 0.0):
             raise ConfigError(f"MCAP arrow rate must be a number > 0 Hz, got {arrow_rate_hz!r}")
         self.path = check_writable(path)
         self.part = self.path.with_name(self.path.name + ".part")
-        self.rate_hz = float(rate_hz)
+        self.rate_hz = None if rate_hz is None else float(rate_hz)
         self.arrow_rate_hz = float(arrow_rate_hz)
-        self.force_scale = float(force_scale)
+        self._events = EventLog()
         self.handle_signals = handle_signals
         self._writer: Writer | None = None
         self._file = None
@@ -107,14 +111,12 @@ class McapLogger:
         if self._writer is not None or self._closed:
             raise RuntimeError("an McapLogger logs one run; make a new one for each run")
         dt = run.params.sim.control_period  # observers see every control tick
-        if self.rate_hz > (1.0 / dt) * (1.0 + 1e-9):
-            raise ConfigError(f"MCAP log rate must be <= the control rate {1.0 / dt:g} Hz, got {self.rate_hz:g}")
-        self._every = max(1, int(round(1.0 / (self.rate_hz * dt))))
-        self._arrow_every = max(1, int(round((1.0 / (self._every * dt)) / self.arrow_rate_hz)))
+        self._every = rates.ticks_per_sample(self.rate_hz, dt, "MCAP log rate")
+        self._arrow_every = max(1, math.ceil((1.0 / (self._every * dt)) / self.arrow_rate_hz - 1e-9))
         env = run.params.environment
         self._water_every = max(1, int(round((1.0 / (self._every * dt)) / WATER_RATE_HZ)))
-        self._batch = SampleBatch(run.model, run.ix, env.water_density * env.gravity, BATCH_TICKS, self.force_scale,
-                                  sea=run.callback.C)
+        self._batch = SampleBatch(run.model, run.ix, env.water_density * env.gravity, BATCH_TICKS, sea=run.callback.C)
+        self._kind = run.params.scenario.kind
         self._busy = True
         try:
             self._file = open(self.part, "wb")
@@ -126,6 +128,7 @@ class McapLogger:
             atexit.register(self._at_exit)
             self._put(self._ch["/scene"], _ns(run.t),
                       scene.static_scene(run.model, _ns(run.t), water_z(run.callback.C)).SerializeToString())
+            self._log(run.t, "run", run_line(run.params))
             self._tick(run, run.loads)
         except BaseException:
             self._abandon()
@@ -152,7 +155,7 @@ class McapLogger:
         self._busy = True
         try:
             self._flush()  # keep the file in time order
-            self._log(t, name, text, Log.Level.ERROR if name == "divergence" else Log.Level.INFO)
+            self._log(t, name, text)
         finally:
             self._release()
 
@@ -167,6 +170,7 @@ class McapLogger:
             self._flush()
             summary = result.summary()
             summary.pop("wall_time_s", None)  # wall time would make reruns differ
+            self._log(run.t, "finished", finished_line(summary, self._kind))
             self._writer.add_metadata("flyfish_mj.result", {k: json.dumps(v) for k, v in summary.items()})
             self._finished = True
             self._close_file(validate=False)
@@ -204,6 +208,8 @@ class McapLogger:
         try:
             try:
                 self._flush()  # the ticks buffered so far
+                self._log(self._last_t, "finished", f"finished: interrupted ({reason or 'run interrupted'}), "
+                                                    f"t = {self._last_t:.3f} s")
             except Exception:
                 pass
             md = {"status": json.dumps("interrupted"), "message": json.dumps(reason or "run interrupted"),
@@ -301,11 +307,12 @@ class McapLogger:
     def _setup_channels(self, run) -> None:
         w = self._writer
         proto, self._ch = {}, {}
-        for _, cls in sch.proto_channels():
+        waves = has_waves(run.callback.C)
+        for _, cls in sch.proto_channels(waves):
             name = cls.DESCRIPTOR.full_name
             if name not in proto:
                 proto[name] = w.register_schema(name=name, encoding="protobuf", data=sch.file_descriptor_set(cls))
-        for topic, cls in sch.proto_channels():
+        for topic, cls in sch.proto_channels(waves):
             self._ch[topic] = w.register_channel(topic, "protobuf", proto[cls.DESCRIPTOR.full_name])
         for topic, name, data in sch.json_channels(self._batch.sensor_fields, run.model.nq):
             sid = w.register_schema(name=name, encoding="jsonschema", data=data)
@@ -326,7 +333,7 @@ class McapLogger:
             "control_period_s": repr(dt),
             "log_rate_hz": repr(1.0 / (self._every * dt)),
             "arrow_rate_hz": repr(1.0 / (self._every * self._arrow_every * dt)),
-            "force_scale_m_per_n": repr(self.force_scale),
+            "arrow_length": f"{scene.ARROW_LENGTH_M:g} m * ln(1 + |F| / {scene.ARROW_REF_N:g} N)",
             "phase_codes": json.dumps(sch.PHASE_CODES),
             "params_json": json.dumps(flat, sort_keys=True),
         }
@@ -364,13 +371,12 @@ class McapLogger:
             add(c, log_time=ns, data=data, publish_time=ns, sequence=seq)
         if skipped and not self._warned_nonfinite:  # a diverging state: say so once, keep the file valid
             self._warned_nonfinite = True
-            self._log(self._last_t, "mcap", "samples with non-finite values are not logged", Log.Level.WARNING)
+            self._log(self._last_t, "mcap", "samples with non-finite values are not logged")
 
-    def _log(self, t: float, name: str, text: str, level: int) -> None:
-        msg = Log()
-        scene.set_time(msg.timestamp, _ns(t))
-        msg.level, msg.message, msg.name, msg.file = level, text, name, "flyfish_mj.sim.simulate"
-        self._put(self._ch["/events"], _ns(t), msg.SerializeToString())
+    def _log(self, t: float, name: str, text: str) -> None:
+        """Writes an event to /events and the list so far to /events/list."""
+        for topic, ns, data in self._events.add(_ns(t), name, text):
+            self._put(self._ch[topic], ns, data)
 
     def _put(self, channel: int, ns: int, data: bytes) -> None:
         last = self._last_ns.get(channel, 0)

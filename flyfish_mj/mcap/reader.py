@@ -1,7 +1,8 @@
 """Reading a logged run back: `read_run(path) -> RunLog` (numpy arrays per field) and `inspect`.
 
 Protobuf channels are decoded with the schema stored in the file (no foxglove package needed);
-JSON channels become one numpy array per field (times in seconds). A file without its summary
+JSON channels become one numpy array per field (times in seconds; a field a message leaves out, alpha at rest, is NaN);
+/events/list, which repeats /events, is only counted. A file without its summary
 (a killed run's PATH.part) is read front to back up to its last complete record
 (recover.py); RunLog.truncation says where it stops.
 """
@@ -19,6 +20,7 @@ import numpy as np
 from mcap.reader import make_reader
 
 from ..errors import ConfigError
+from .events import LIST_TOPIC
 from .recover import scan
 from .schemas import message_class_from_schema
 
@@ -175,6 +177,8 @@ def read_run(path: Path | str) -> RunLog:
                     topics[topic] = (schema.name if schema else "", channel.message_encoding)
                     times[topic] = []
                 times[topic].append(message.log_time)
+                if topic == LIST_TOPIC:  # the events so far, again: RunLog.events has them once
+                    continue
                 if channel.message_encoding == "json":
                     if topic not in rows:
                         kinds[topic] = _field_kinds(schema) if schema is not None else {}
@@ -194,7 +198,7 @@ def read_run(path: Path | str) -> RunLog:
     order = sorted(times, key=lambda k: (k not in rows, k))
     channels = {}
     for topic, msgs in rows.items():
-        keys = list(dict.fromkeys(k for m in msgs for k in m))
+        keys = list(dict.fromkeys([k for m in msgs for k in m] + list(kinds[topic])))  # + fields never sent
         channels[topic] = {k: _column([m.get(k) for m in msgs], kinds[topic].get(k)) for k in keys}
     md = meta.pop("flyfish_mj", {})
     res = meta.pop("flyfish_mj.result", None)

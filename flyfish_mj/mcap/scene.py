@@ -1,8 +1,11 @@
 """What the MCAP log draws in Foxglove's 3D panel: frames, robot meshes, water and force arrows.
 
 The meshes go as GLB (glb.py: glTF's own up axis, so they are right in any layout); /tf adds a
-level frame `flyfish_level` for the 3D panel to follow. Also the MJCF attached to each log. Quaternions here are MuJoCo's (w, x, y, z) until
-`fg_quat` turns them into Foxglove's (x, y, z, w).
+level frame `base_link` for the 3D panel to follow (Foxglove follows a frame of that name by
+default, so even a 3D panel without a layout keeps the robot in view). The force arrows are drawn
+in that moving frame, so they stay on the robot between their samples. Also the MJCF attached to
+each log. Quaternions here are MuJoCo's (w, x, y, z) until `fg_quat` turns them into Foxglove's
+(x, y, z, w).
 """
 
 from __future__ import annotations
@@ -23,9 +26,26 @@ from . import glb
 WORLD = "world"
 # world -> LEVEL_FRAME: the root body's position and only its yaw (heading of body +x), so a 3D
 # view that follows it moves with the robot but stays level and does not pitch or roll with it
-LEVEL_FRAME = "flyfish_level"
-FORCE_SCALE = 0.05  # m/N: a 3.5 N weight draws as a 17 cm arrow
-WATER_RGBA = (0.10, 0.40, 0.70, 0.35)
+# (ROS calls such a frame base_stabilized; it is named base_link because Foxglove and Lichtblick
+# pick a frame of that name as a 3D panel's display frame when no layout says otherwise)
+LEVEL_FRAME = "base_link"
+# Arrow length (m) = ARROW_LENGTH_M ln(1 + |F| / ARROW_REF_N): the loads span three decades
+# (0.1 N of drag in the air, 1 N of lift, 3.5 N of buoyancy, 100+ N at a water entry), so a
+# linear scale draws either the air loads as stubs or the water loads far past the 0.4 m robot;
+# the logarithm draws 0.25 N as 4 cm, 1 N as 11 cm, 3.5 N as 21 cm, 100 N as 53 cm. Each arrow's
+# magnitude is in its entity's metadata (hover it) and in /forces.
+ARROW_LENGTH_M = 0.10
+ARROW_REF_N = 0.5
+WATER_RGBA = (0.10, 0.40, 0.70, 0.35)  # the surface sheet (drawn from both sides)
+# under the surface: translucent layers every WATER_LAYER_STEP m down to the seabed and the
+# seabed itself, so a camera under water looks through blue water onto a floor, not into the sky
+WATER_LAYER_RGBA = (0.05, 0.30, 0.50, 0.16)
+WATER_LAYER_STEP = 1.0  # m
+SEABED_RGBA = (0.16, 0.26, 0.30, 1.0)
+SEABED_Z = -4.0  # m: where models/scene.xml draws its seabed, if the model has none
+# the sheets' side (m): their far edges, seen from near the surface, draw as stripes at the
+# horizon; 400 m puts them ~200 m away, a thin band at the horizon (the 3D panel's far plane is 500 m)
+WATER_EXTENT_M = 400.0
 # (breakdown vector, colour); application point: CG, except buoyancy (CoB) and thrust (propeller)
 ARROWS = (
     ("aero_lift", (0.20, 0.80, 0.20, 1.0)),
@@ -104,9 +124,9 @@ def _mesh_triangles(model: mujoco.MjModel, mid: int) -> np.ndarray:
 
 def static_scene(model: mujoco.MjModel, ns: int, water_z: float = -0.001) -> SceneUpdate:
     """Returns the SceneUpdate of the robot's meshes (one frame-locked entity per body, each mesh a
-    GLB ModelPrimitive with the STL file's pose and scale) and the water: a thin sheet with its
-    top at the still surface (in waves, below the lowest trough: water_z, the far field beyond
-    the moving surface of /scene/water)."""
+    GLB ModelPrimitive with the STL file's pose and scale) and the water (_water): a sheet at the
+    still surface (in waves, below the lowest trough: water_z, the far field beyond the moving
+    surface of /scene/water), translucent layers under it and the seabed."""
     upd = SceneUpdate()
     folder = mesh_dir()
     for name in MOVING_BODIES:
@@ -143,20 +163,44 @@ def static_scene(model: mujoco.MjModel, ns: int, water_z: float = -0.001) -> Sce
                 cyl.size.z = 2.0 * half
                 cyl.bottom_scale = cyl.top_scale = 1.0
                 _color(cyl.color, rgba)
-    ent = upd.entities.add()
+    _water(upd.entities.add(), model, ns, water_z)
+    return upd
+
+
+def _sheet(ent, cx: float, cy: float, sx: float, sy: float, z: float, rgba) -> None:
+    """Adds a horizontal rectangle (a triangle list: Foxglove draws those from both sides)."""
+    tri = ent.triangles.add()
+    set_pose(tri.pose, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0))
+    for px, py in ((cx - sx / 2, cy - sy / 2), (cx + sx / 2, cy - sy / 2), (cx + sx / 2, cy + sy / 2),
+                   (cx - sx / 2, cy + sy / 2)):
+        pt = tri.points.add()
+        pt.x, pt.y, pt.z = px, py, z
+    tri.indices.extend((0, 1, 2, 0, 2, 3))
+    _color(tri.color, rgba)
+
+
+def _water(ent, model: mujoco.MjModel, ns: int, water_z: float) -> None:
+    """Fills the "water" entity: the surface sheet at water_z, the tint layers below it and the
+    seabed (the model's, else SEABED_Z), WATER_EXTENT_M square around the model's water plane."""
     set_time(ent.timestamp, ns)
     ent.frame_id, ent.id = WORLD, "water"
-    cube = ent.cubes.add()
     try:
         g = model.geom("water_surface").id
         cx, cy = float(model.geom_pos[g, 0]), float(model.geom_pos[g, 1])
-        sx, sy = 2.0 * float(model.geom_size[g, 0]), 2.0 * float(model.geom_size[g, 1])
     except KeyError:
-        cx, cy, sx, sy = 20.0, 0.0, 200.0, 200.0
-    set_pose(cube.pose, (cx, cy, water_z), (1.0, 0.0, 0.0, 0.0))
-    cube.size.x, cube.size.y, cube.size.z = sx, sy, 0.002
-    _color(cube.color, WATER_RGBA)
-    return upd
+        cx, cy = 20.0, 0.0
+    sx = sy = WATER_EXTENT_M
+    try:
+        bed = float(model.geom_pos[model.geom("seabed").id, 2])
+    except KeyError:
+        bed = SEABED_Z
+    _sheet(ent, cx, cy, sx, sy, water_z, WATER_RGBA)
+    z = math.floor(water_z / WATER_LAYER_STEP) * WATER_LAYER_STEP
+    while z > bed + 1e-9:
+        if z < water_z - 1e-9:
+            _sheet(ent, cx, cy, sx, sy, z, WATER_LAYER_RGBA)
+        z -= WATER_LAYER_STEP
+    _sheet(ent, cx, cy, sx, sy, bed, SEABED_RGBA)
 
 
 # /scene/water in waves: the surface on a grid that moves with the robot (snapped to the grid, so
@@ -217,19 +261,26 @@ def arrow_quat(dx: float, dy: float, dz: float) -> tuple[float, float, float, fl
     return (w / n, x / n, y / n, z / n)
 
 
+def arrow_length(force_n: float) -> float:
+    """Returns the drawn length (m) of a load of force_n N (ARROW_LENGTH_M ln(1 + F / ARROW_REF_N))."""
+    return ARROW_LENGTH_M * math.log1p(force_n / ARROW_REF_N)
+
+
 def force_arrows(ns: int, points: dict[str, tuple[float, float, float]], vectors: dict[str, tuple],
-                 scale: float = FORCE_SCALE) -> SceneUpdate:
-    """Returns a SceneUpdate whose entity "forces" draws each load (N) from its point (m)."""
+                 frame_id: str = LEVEL_FRAME) -> SceneUpdate:
+    """Returns a SceneUpdate whose entity "forces" draws each load (N) from its point (m), both
+    given in frame_id (the moving level frame: the entity is locked to it, so the arrows move
+    with the robot between two updates)."""
     upd = SceneUpdate()
     ent = upd.entities.add()
     set_time(ent.timestamp, ns)
-    ent.frame_id, ent.id = WORLD, "forces"
+    ent.frame_id, ent.id, ent.frame_locked = frame_id, "forces", True
     for name, rgba in ARROWS:
         fx, fy, fz = vectors[name]
         mag = math.sqrt(fx * fx + fy * fy + fz * fz)
         if not (mag > _MIN_ARROW_N and math.isfinite(mag)):
             continue
-        length = mag * scale
+        length = arrow_length(mag)
         arrow = ent.arrows.add()
         set_pose(arrow.pose, points[name], arrow_quat(fx / mag, fy / mag, fz / mag))
         head = min(0.3 * length, 0.03)

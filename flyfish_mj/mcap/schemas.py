@@ -15,7 +15,13 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
 from ..physics.breakdown import MOMENTS, VECTORS
 
-FORMAT = "flyfish_mj.mcap/2"  # bumped when a channel's meaning changes (2: /scene meshes are GLB, /tf has flyfish_level)
+# bumped when a channel's meaning changes (2: /scene meshes are GLB, /tf has flyfish_level; 3: the
+# level frame is base_link, /scene/forces is drawn in it, /events/list, alpha/beta absent at low
+# airspeed, /scene/water only in waves)
+FORMAT = "flyfish_mj.mcap/3"
+# below this airspeed (m/s) the air flow's direction means nothing (a float drifting at mm/s turns
+# it through +-180 deg): /state leaves out alpha_deg and beta_deg, the video prints "-"
+ALPHA_MIN_AIRSPEED = 0.5
 
 # Phases the controllers report (sim/controllers.py); codes are stable so plots of phase_code
 # compare across runs (new phases get new codes, none is reused). /state.phase carries the
@@ -34,8 +40,8 @@ STATE_FIELDS: tuple[tuple[str, str], ...] = (
     ("speed", "|v|, m/s"),
     ("airspeed", "speed relative to the air (wind included), m/s"),
     ("water_speed", "speed relative to the water, m/s"),
-    ("alpha_deg", "angle of attack of the air flow on the body, deg"),
-    ("beta_deg", "sideslip angle of the air flow, deg"),
+    ("alpha_deg", "angle of attack of the air flow on the body, deg; absent below 0.5 m/s airspeed"),
+    ("beta_deg", "sideslip angle of the air flow, deg; absent below 0.5 m/s airspeed"),
     ("roll_deg", "roll, deg (+ right wing down); R = Rz(yaw) Ry(-pitch) Rx(roll)"),
     ("pitch_deg", "pitch, deg (+ nose up)"),
     ("yaw_deg", "yaw, deg (+ nose left)"),
@@ -55,6 +61,8 @@ STATE_FIELDS: tuple[tuple[str, str], ...] = (
 )
 STRING_FIELDS = frozenset({"phase"})
 INT_FIELDS = frozenset({"phase_code"})
+# left out of a message where they mean nothing (Lichtblick reads no "null" type in a JSON Schema)
+OPTIONAL_FIELDS = frozenset({"alpha_deg", "beta_deg"})
 
 
 def forces_fields() -> tuple[tuple[str, str], ...]:
@@ -95,7 +103,7 @@ def sensor_fields(sensors: list[tuple[str, int, str]]) -> tuple[tuple[str, str],
 
 
 def json_schema(title: str, fields: tuple[tuple[str, str], ...]) -> bytes:
-    """Returns the JSON Schema (bytes) of a flat channel whose every field is required."""
+    """Returns the JSON Schema (bytes) of a flat channel whose every field but OPTIONAL_FIELDS is required."""
     props: dict[str, Any] = {}
     for name, desc in fields:
         kind = "string" if name in STRING_FIELDS else "integer" if name in INT_FIELDS else "number"
@@ -105,7 +113,7 @@ def json_schema(title: str, fields: tuple[tuple[str, str], ...]) -> bytes:
         "title": title,
         "type": "object",
         "properties": props,
-        "required": [n for n, _ in fields],
+        "required": [n for n, _ in fields if n not in OPTIONAL_FIELDS],
         "additionalProperties": False,
     }
     return json.dumps(schema, sort_keys=True, separators=(",", ":")).encode()
@@ -128,27 +136,31 @@ def qpos_schema(nq: int) -> bytes:
     return json.dumps(schema, sort_keys=True, separators=(",", ":")).encode()
 
 
-def proto_channels() -> tuple[tuple[str, Any], ...]:
-    """Returns the protobuf channels of a run, in the order they are registered: (topic, message class)."""
+def proto_channels(waves: bool = False) -> tuple[tuple[str, Any], ...]:
+    """Returns the protobuf channels of a run, in the order they are registered: (topic, message
+    class); /scene/water (the moving sea) only for a run in waves."""
     from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
     from foxglove_schemas_protobuf.Log_pb2 import Log
     from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 
     # force arrows on their own topic: after a seek Foxglove keeps the last message per topic,
-    # so the meshes (once, on /scene) stay drawn
-    # the moving water surface of a run in waves on its own topic too (only such runs write to it)
-    return (("/tf", FrameTransforms), ("/scene", SceneUpdate), ("/scene/forces", SceneUpdate),
-            ("/scene/water", SceneUpdate), ("/events", Log))
+    # so the meshes (once, on /scene) stay drawn; the moving water surface on its own topic too
+    water = (("/scene/water", SceneUpdate),) if waves else ()
+    return (("/tf", FrameTransforms), ("/scene", SceneUpdate), ("/scene/forces", SceneUpdate)) + water + (
+        ("/events", Log),)
 
 
 def json_channels(sensor_fields: tuple[tuple[str, str], ...], nq: int) -> tuple[tuple[str, str, bytes], ...]:
     """Returns the JSON channels of a run, in the order they are registered: (topic, schema name,
     JSON Schema bytes); sensor_fields from sensor_fields(), nq the model's."""
+    from .events import LIST_SCHEMA, LIST_TOPIC
+
     return (
         ("/state", "flyfish_mj.State", json_schema("flyfish_mj.State", STATE_FIELDS)),
         ("/forces", "flyfish_mj.Forces", json_schema("flyfish_mj.Forces", FORCES_FIELDS)),
         ("/sensors", "flyfish_mj.Sensors", json_schema("flyfish_mj.Sensors", sensor_fields)),
         ("/mujoco/qpos", "flyfish_mj.Qpos", qpos_schema(nq)),
+        (LIST_TOPIC, "flyfish_mj.EventList", LIST_SCHEMA),
     )
 
 

@@ -212,8 +212,10 @@ def waves_cost(params: Params, steps: int) -> dict[str, Any]:
 
 
 def mcap_logging(params: Params) -> dict[str, Any]:
-    """Returns the cost of 250 Hz MCAP logging: best-of-3 interleaved wall times and their ratio."""
+    """Returns the cost of MCAP logging at the default log rate (flyfish_mj.mcap.rate: 50 Hz):
+    best-of-3 interleaved wall times and their ratio."""
     from ..mcap.logger import McapLogger
+    from ..mcap.rate import default_rate
 
     plain, logged = [], []
     size = 0
@@ -224,12 +226,12 @@ def mcap_logging(params: Params) -> dict[str, Any]:
             simulate(params)
             plain.append(time.perf_counter() - t0)
             t0 = time.perf_counter()
-            simulate(params, observers=(McapLogger(path, rate_hz=250.0),))
+            simulate(params, observers=(McapLogger(path),))
             logged.append(time.perf_counter() - t0)
             size = path.stat().st_size
     b, m = min(plain), min(logged)
-    return {"mcap_log_overhead": round(m / b, 3), "mcap_200hz_run_s": round(m, 4), "plain_run_s": round(b, 4),
-            "mcap_200hz_file_mb": round(size / 1e6, 3)}
+    return {"mcap_log_overhead": round(m / b, 3), "mcap_log_rate_hz": default_rate(params.sim.control_period),
+            "mcap_run_s": round(m, 4), "plain_run_s": round(b, 4), "mcap_file_mb": round(size / 1e6, 3)}
 
 
 def rendering(params: Params, frames: int = 30) -> dict[str, Any]:

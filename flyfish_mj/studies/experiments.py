@@ -16,10 +16,11 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..mcap.rate import default_rate
 from ..params import Params, to_toml
 from .batch import Task, run_batch
 
-MCAP_RATE_HZ = 250.0  # one MCAP per run of the study, at this rate (every control tick)
+
 # The paper's results (Xiong et al. 2023, §IV.C), for the side-by-side tables.
 PAPER = {
     "E1_best_angle_deg": 35.0,
@@ -154,8 +155,8 @@ def run_output(run_id: str, summary: dict[str, Any], trajectory: dict[str, np.nd
 def run_all(specs: list[RunSpec], base: Params, workers: int | None = None, mcap_dir: Path | None = None,
             progress: Callable[[RunOutput], None] | None = None) -> dict[str, RunOutput]:
     """Returns {run_id: RunOutput} of every spec (in spec order), run on `workers` local processes
-    (default: all cores) by the batch runner; with mcap_dir, writes one MCAP per run there
-    (MCAP_RATE_HZ, at most the physics rate)."""
+    (default: all cores) by the batch runner; with mcap_dir, writes one MCAP per run there, at
+    the default log rate (flyfish_mj.mcap.rate: 50 Hz at the 4 ms control period)."""
     from ..outputs import write_bytes_atomic
 
     workers = workers or os.cpu_count() or 1
@@ -163,7 +164,7 @@ def run_all(specs: list[RunSpec], base: Params, workers: int | None = None, mcap
 
     def task_of(run_id: str) -> Task:
         params = by_id[run_id].params(base)
-        rate = None if mcap_dir is None else min(MCAP_RATE_HZ, 1.0 / params.sim.timestep)
+        rate = None if mcap_dir is None else default_rate(params.sim.control_period)
         return Task(run_id, to_toml(params), mcap_rate=rate, full=True)
 
     done: dict[str, RunOutput] = {}

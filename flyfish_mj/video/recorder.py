@@ -22,6 +22,7 @@ import mujoco
 import numpy as np
 
 from ..errors import ConfigError
+from ..mcap.schemas import ALPHA_MIN_AIRSPEED
 from ..outputs import check_writable
 from .gl import gl_backend
 from .mp4 import Mp4Writer
@@ -166,8 +167,9 @@ class VideoRecorder:
 
 
 def frame_info(run, slowmo: float = 1.0) -> FrameInfo:
-    """Returns the overlay values (time, phase, speed, alpha, wings) of a run's current state:
-    what the videos print, and the interactive viewer too."""
+    """Returns the overlay values (time, phase, height, speed, alpha, wings) of a run's current
+    state: what the videos print, and the interactive viewer too (alpha only where the airspeed
+    gives it a meaning, as in the MCAP's /state)."""
     ix = run.ix
     v = run.data.qvel[ix.root_dof:ix.root_dof + 3]
     bd = run.breakdown
@@ -175,7 +177,7 @@ def frame_info(run, slowmo: float = 1.0) -> FrameInfo:
     phase = run.controller.phase + (f" (wet {100 * wet:.0f}%)" if wet > 0.005 else "")
     return FrameInfo(
         t=run.t, phase=phase, speed=float(np.linalg.norm(v)),
-        alpha=bd.get("alpha") if bd.get("airspeed", 0.0) > 0.5 else None,
+        alpha=bd.get("alpha") if bd.get("airspeed", 0.0) >= ALPHA_MIN_AIRSPEED else None,
         wings=(float(run.data.qpos[ix.wing_qpos[0]]), float(run.data.qpos[ix.wing_qpos[1]])),
-        slowmo=slowmo,
+        slowmo=slowmo, height=float(run.data.qpos[ix.root_qpos + 2]),
     )

@@ -20,6 +20,15 @@ VIRTUAL_CAMERAS = ("follow",)
 # "follow": a MuJoCo tracking camera (mjCAMERA_TRACKING) on the robot, seen from its right side
 # (-y) like "side" but panning with it, from 20 deg above so the wings show: distance m, angles deg.
 FOLLOW_DISTANCE, FOLLOW_AZIMUTH, FOLLOW_ELEVATION = 2.5, 90.0, -20.0
+# A camera under the surface sees through water: MuJoCo's linear fog in the water's colour, from
+# the eye out to UNDERWATER_VISIBILITY_M, where everything (the sky box included) is that colour.
+# Assumed: ~6 m, the visibility of clear coastal water; the colour that of the Foxglove view's water.
+UNDERWATER_FOG_RGBA = (0.05, 0.24, 0.34, 1.0)
+UNDERWATER_VISIBILITY_M = 6.0
+# the close-up of a world-fixed camera's frame: a tracking view from the robot's right side
+# (like "side"), distance m, azimuth and elevation deg; its margin from the frame's corner, px
+INSET_VIEW = (1.5, 115.0, -22.0)
+INSET_MARGIN_PX = 8
 
 
 def camera_names(model: mujoco.MjModel) -> list[str]:
@@ -38,7 +47,8 @@ def check_size(width: int, height: int) -> None:
 
 @dataclass
 class FrameInfo:
-    """What the overlay prints: time s, phase, speed m/s, alpha rad, wing angles rad, slow-motion."""
+    """What the overlay prints: time s, phase, speed m/s, alpha rad, wing angles rad, slow-motion,
+    height of the CG above still water m."""
 
     t: float
     phase: str | None = None
@@ -46,6 +56,7 @@ class FrameInfo:
     alpha: float | None = None
     wings: tuple[float, float] | None = None
     slowmo: float = 1.0
+    height: float | None = None
 
     def text(self) -> tuple[str, str]:
         """Returns the overlay's label column and value column (newline-separated)."""
@@ -60,8 +71,9 @@ class FrameInfo:
             f"{num(np.degrees(self.wings[0]), '.0f')} / {num(np.degrees(self.wings[1]), '.0f')} deg")
         alpha = None if self.alpha is None else np.degrees(self.alpha)
         t = f"{self.t:.3f} s" + (f"  ({self.slowmo:g}x slow)" if self.slowmo != 1.0 else "")
-        labels = "t\nphase\nspeed\nalpha\nwings L/R"
-        values = "\n".join((t, self.phase or "-", fmt(self.speed, ".2f", "m/s"), fmt(alpha, ".1f", "deg"), wings))
+        labels = "t\nphase\nheight\nspeed\nalpha\nwings L/R"
+        values = "\n".join((t, self.phase or "-", fmt(self.height, ".2f", "m"), fmt(self.speed, ".2f", "m/s"),
+                            fmt(alpha, ".1f", "deg"), wings))
         return labels, values
 
 
@@ -121,10 +133,12 @@ class SceneRenderer:
     """Offscreen renderer of one model through one camera; a context manager (always close it).
 
     antialias: multisampling (model offsamples); None = on for GPUs, off for software GL.
+    inset: a close-up of the robot in the lower right corner; None = for a world-fixed camera
+    (`side`), in frames at least COMPACT_BELOW px tall.
     """
 
     def __init__(self, model: mujoco.MjModel, width: int, height: int, camera: str = "track",
-                 antialias: bool | None = None):
+                 antialias: bool | None = None, inset: bool | None = None):
         check_size(width, height)
         names = camera_names(model)
         if camera not in names:
@@ -144,15 +158,19 @@ class SceneRenderer:
             # picture barely changes at video sizes; GPUs keep the model's offsamples
             software = any(s in self.gl_renderer.lower() for s in SOFTWARE_GL)
             self.antialias = (not software) if antialias is None else antialias
-            g, q = model.vis.global_, model.vis.quality
-            old = (g.offwidth, g.offheight, q.offsamples)
+            g, q, vm, vr = model.vis.global_, model.vis.quality, model.vis.map, model.vis.rgba
+            old = (g.offwidth, g.offheight, q.offsamples, vm.fogstart, vm.fogend, vr.fog.copy())
             g.offwidth, g.offheight = width, height  # the offscreen buffer is sized from the model
             if not self.antialias:
                 q.offsamples = 0
+            # the context keeps the fog it is made with (GL state); it is switched on per frame
+            vm.fogstart, vm.fogend = 0.0, UNDERWATER_VISIBILITY_M / max(float(model.stat.extent), 1e-9)
+            vr.fog[:] = UNDERWATER_FOG_RGBA
             try:
                 self._con = mujoco.MjrContext(model, _font_scale(height))
             finally:
-                g.offwidth, g.offheight, q.offsamples = old
+                g.offwidth, g.offheight, q.offsamples, vm.fogstart, vm.fogend = old[:5]
+                vr.fog[:] = old[5]
             mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._con)
             if self._con.currentBuffer != mujoco.mjtFramebuffer.mjFB_OFFSCREEN:
                 raise RenderError("the OpenGL context has no offscreen framebuffer")
@@ -192,6 +210,23 @@ class SceneRenderer:
         self._rect = mujoco.MjrRect(0, 0, width, height)
         self._rgb = np.empty((height, width, 3), np.uint8)
         self._root = model.body(ROOT_BODY).id
+        self.underwater = False  # whether the last frame's camera was under the surface
+        self._fog = False
+        # A world-fixed camera that holds a whole glide (`side`: ~15 m across) draws the 0.4 m
+        # robot ~20 px long: a close-up from a tracking camera goes into its lower right corner
+        # (a third of the frame's width), as a broadcast does; the overlay stays top left.
+        fixed_world = camera != "follow" and \
+            int(model.cam_mode[model.camera(camera).id]) == int(mujoco.mjtCamLight.mjCAMLIGHT_FIXED) and \
+            int(model.cam_bodyid[model.camera(camera).id]) == 0
+        self._inset = None
+        if inset if inset is not None else (fixed_world and height >= COMPACT_BELOW):
+            w = (width // 3) & ~1
+            h = (w * height // width) & ~1
+            self._inset = mujoco.MjrRect(width - w - INSET_MARGIN_PX, INSET_MARGIN_PX, w, h)
+            self._inset_cam = mujoco.MjvCamera()
+            self._inset_cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+            self._inset_cam.trackbodyid = self._root
+            self._inset_cam.distance, self._inset_cam.azimuth, self._inset_cam.elevation = INSET_VIEW
 
     def __enter__(self) -> "SceneRenderer":
         return self
@@ -217,21 +252,38 @@ class SceneRenderer:
         if self._shift_fixed:
             self._cam_dx = float(data.xpos[self._root][0])
             self._shift_fixed = False
+        centre = None
         if sea is not None:  # the sea at this time around the robot, into the height field
             centre = sea.draw(self.model, data.time, data.xpos[self._root])
             mujoco.mjr_uploadHField(self.model, self._con, sea.hfield)
         if self._ix is None:
             self._ix = indices(self.model)
         place_rays(self.model, data, self._ix)  # the fan's drawn rays follow the arms
-        mujoco.mjv_updateScene(self.model, data, self.option, self._pert, self.cam,
-                               mujoco.mjtCatBit.mjCAT_ALL, self.scene)
+        self._update(data, self.cam, centre, self._cam_dx, segment)
+        self.underwater = self._fog
+        mujoco.mjr_render(self._rect, self.scene, self._con)
+        if self._inset is not None and not segment:  # the close-up: a tracking view in a corner
+            rect = self._inset
+            mujoco.mjr_rectangle(mujoco.MjrRect(rect.left - 2, rect.bottom - 2, rect.width + 4, rect.height + 4),
+                                 1.0, 1.0, 1.0, 0.9)
+            self._update(data, self._inset_cam, centre, 0.0, False)
+            mujoco.mjr_render(rect, self.scene, self._con)
+
+    def _update(self, data: mujoco.MjData, cam, centre, dx: float, segment: bool) -> None:
+        """Fills self.scene for camera cam: the sea patch moved to centre, the eye moved by dx
+        along x, fog if the eye is under water, the see-through membranes opaque under it."""
+        sea = self._sea
+        mujoco.mjv_updateScene(self.model, data, self.option, self._pert, cam, mujoco.mjtCatBit.mjCAT_ALL,
+                               self.scene)
         if sea is not None:
             for g in self.scene.geoms[: self.scene.ngeom]:
                 if g.objtype == mujoco.mjtObj.mjOBJ_GEOM and g.objid == sea.geom:
                     g.pos[:] = centre  # the drawn patch follows the robot (the model's geom stays put)
-            if self._cam_dx:
-                for c in self.scene.camera:
-                    c.pos[0] += self._cam_dx
+        if dx:
+            for c in self.scene.camera:
+                c.pos[0] += dx
+        self._fog = self._eye_under_water(data.time)
+        self.scene.flags[mujoco.mjtRndFlag.mjRND_FOG] = self._fog and not segment
         if self._see_through:
             aabb = self.model.geom_aabb
             for g in self.scene.geoms[: self.scene.ngeom]:
@@ -242,7 +294,12 @@ class SceneRenderer:
                         g.rgba[3] = 1.0
         self.scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = segment
         self.scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = segment
-        mujoco.mjr_render(self._rect, self.scene, self._con)
+
+    def _eye_under_water(self, t: float) -> bool:
+        """Returns True when the camera's eye (the scene's cameras, as drawn) is below the surface."""
+        eye = 0.5 * (np.asarray(self.scene.camera[0].pos) + np.asarray(self.scene.camera[1].pos))
+        surface = WATER_Z + (self._sea.eta(eye[0], eye[1], t) if self._sea is not None else 0.0)
+        return bool(eye[2] < surface)
 
     def render(self, data: mujoco.MjData, info: FrameInfo | None = None) -> np.ndarray:
         """Returns the (height, width, 3) uint8 RGB frame of data (top row first), overlay drawn."""

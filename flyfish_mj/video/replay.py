@@ -3,7 +3,7 @@
 The run's /mujoco/qpos samples (flyfish_mj.mcap.reader.read_run) are interpolated to the frame times
 (hinges linearly, the free joint's quaternion along the geodesic via mj_differentiatePos /
 mj_integratePos), set into MjData, mj_forward, rendered; the model is rebuilt from the logged
-parameters. The overlay's phase, speed and alpha come from the logged /state.
+parameters. The overlay's phase, speed and alpha come from the logged /state, the height from qpos.
 """
 
 from __future__ import annotations
@@ -59,16 +59,16 @@ def _state_info(run, slowmo: float):
     speed, alpha = num("speed"), num("alpha_deg", math.pi / 180.0)
     wet, phase = num("wet_fraction"), st.get("phase")
 
-    def info(t: float, wings: tuple[float, float]) -> FrameInfo:
+    def info(t: float, wings: tuple[float, float], height: float | None = None) -> FrameInfo:
         if len(ts) == 0:
-            return FrameInfo(t=t, wings=wings, slowmo=slowmo)
+            return FrameInfo(t=t, wings=wings, slowmo=slowmo, height=height)
         i = max(int(np.searchsorted(ts, t + 1e-9, side="right")) - 1, 0)
         ph = None if phase is None or len(phase) != len(ts) else str(phase[i])
         if ph is not None and wet is not None and wet[i] > 0.005:
             ph += f" (wet {100 * wet[i]:.0f}%)"
         lerp = (lambda a: float(np.interp(t, ts, a))) if len(ts) > 1 else (lambda a: float(a[0]))
         return FrameInfo(t=t, phase=ph, speed=None if speed is None else lerp(speed),
-                         alpha=None if alpha is None else lerp(alpha), wings=wings, slowmo=slowmo)
+                         alpha=None if alpha is None else lerp(alpha), wings=wings, slowmo=slowmo, height=height)
 
     return info
 
@@ -118,5 +118,5 @@ def render_mcap(mcap: Path | str, out: Path | str, camera: str = "track", width:
             track.at(ti, data.qpos)
             mujoco.mj_forward(model, data)
             wings = (float(data.qpos[ix.wing_qpos[0]]), float(data.qpos[ix.wing_qpos[1]]))
-            w.write(r.render(data, info(ti, wings)))
+            w.write(r.render(data, info(ti, wings, float(data.qpos[ix.root_qpos + 2]))))
     return n

@@ -5,8 +5,10 @@ loads come from flyfish_mj's passive callback. Here `simulate()` runs the scenar
 `flyfish-mj simulate` does (callback, controller, events), and an observer copies each shown
 state into the MjData of a passive viewer (`mujoco.viewer.launch_passive`) about 60 times per
 simulated second, paced to the wall clock (`rate` x real time). One window lives across runs:
-reset restarts the scenario in it. The overlay prints the video's values (time, phase, speed,
-angle of attack, wings) and the throttle.
+reset restarts the scenario in it. The overlay prints the video's values (time, phase, height,
+speed, angle of attack, wings) and the throttle, the keys in a block at the lower left that fits
+the 3D view of MuJoCo's default window (853 x 533 on a 1280 x 800 screen) with both UI panels
+open; under the surface the view has the videos' water fog.
 
 Keys (MuJoCo's own UI takes the letters and 0-6; these are free):
   Insert or 7   open the wings (to scenario.wing_angle)
@@ -34,6 +36,11 @@ from ..params import Params
 KEYS = {260: "open", 55: "open", 261: "fold", 56: "fold", 265: "throttle+", 264: "throttle-", 268: "reset",
         57: "reset"}
 HELP = "Ins/7 open wings   Del/8 fold   Up/Down throttle   Home/9 reset"
+# the same as a two-column block for the window's lower left corner: 853 x 533 (MuJoCo's window on
+# a 1280 x 800 screen) with both UI panels open leaves a 3D view ~310 px wide, and HELP in one
+# line (~560 px) would run under the right panel
+HELP_KEYS = "Ins / 7\nDel / 8\nUp / Down\nHome / 9"
+HELP_WHAT = "open wings\nfold wings\nthrottle +/- 0.1\nreset"
 FPS = 60.0  # states shown per simulated second (times rate)
 CLOSE_GRACE_S = 1.0  # after closing the window: GLFW's teardown on its own thread can crash an exiting process
 
@@ -86,7 +93,7 @@ class _Overlay:
             cur = self.latest
             if cur is not None and cur is not shown:
                 h.set_texts([(None, mujoco.mjtGridPos.mjGRID_TOPLEFT, cur[0], cur[1]),
-                             (None, mujoco.mjtGridPos.mjGRID_BOTTOMLEFT, HELP, "")])
+                             (None, mujoco.mjtGridPos.mjGRID_BOTTOMLEFT, HELP_KEYS, HELP_WHAT)])
                 shown = cur
             else:
                 time.sleep(0.02)
@@ -160,6 +167,9 @@ class ViewerObserver:
         d, ix = run.data, run.ix
         with self.h.lock():
             mujoco.mj_copyData(self.shown, run.model, d)
+            scn = self.h.user_scn
+            if scn is not None:  # water's fog while the eye is under the surface, as in the videos
+                scn.flags[mujoco.mjtRndFlag.mjRND_FOG] = eye_under_water(self.h.cam, run)
         self.h.sync()
         labels, values = frame_info(run).text()
         self.overlay.latest = (labels + "\nthrottle", values + f"\n{run.controller.throttle:.1f}")
@@ -168,6 +178,24 @@ class ViewerObserver:
                                "z": float(d.qpos[ix.root_qpos + 2]), "phase": run.controller.phase,
                                "throttle": run.controller.throttle,
                                "wing_deg": float(np.degrees(d.qpos[ix.wing_qpos[0]]))})
+
+
+def eye_under_water(cam, run) -> bool:
+    """Returns True when a free or tracking MjvCamera's eye is below the water surface under it."""
+    el, az = np.radians(cam.elevation), np.radians(cam.azimuth)
+    forward = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+    eye = np.asarray(cam.lookat) - cam.distance * forward
+    sea = getattr(run, "callback", None)
+    surface = 0.0
+    if sea is not None:
+        from ..physics import layout as L
+        from ..physics import waves as wv
+
+        C = sea.C
+        if int(C[L.C_WAVE_N]) > 0:
+            surface = wv.elevation(C, int(C[L.C_WAVE_OFF]), int(C[L.C_WAVE_N]), float(eye[0]), float(eye[1]),
+                                   float(run.t))
+    return bool(eye[2] < surface)
 
 
 def view(params: Params, rate: float = 1.0, loop: bool = False, show_ui: bool = True,
@@ -190,6 +218,11 @@ def view(params: Params, rate: float = 1.0, loop: bool = False, show_ui: bool = 
         if key in KEYS:
             keys.put(KEYS[key])
 
+    from .renderer import UNDERWATER_FOG_RGBA, UNDERWATER_VISIBILITY_M
+
+    # the window's render context keeps the fog the model has when it opens (switched on per frame)
+    model.vis.map.fogstart, model.vis.map.fogend = 0.0, UNDERWATER_VISIBILITY_M / max(float(model.stat.extent), 1e-9)
+    model.vis.rgba.fog[:] = UNDERWATER_FOG_RGBA
     h = mujoco.viewer.launch_passive(model, shown, key_callback=on_key, show_left_ui=show_ui,
                                      show_right_ui=show_ui)
     with h.lock():

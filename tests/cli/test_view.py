@@ -143,3 +143,21 @@ def test_view_without_a_display_exits_2(monkeypatch, capsys):
     assert main(["view", "--exit-after", "1"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "no display" in err and "xvfb-run" in err, err
+
+
+def test_the_overlay_and_the_keys_fit_the_default_window_with_both_panels():
+    # MuJoCo's window on a 1280 x 800 screen is 853 x 533; with both UI panels open its 3D view is
+    # ~313 px wide, ~36 characters of the 100 % font (8-9 px each, measured on a screenshot under
+    # Xvfb): the overlay's columns and the keys' block must fit in it (the one-line help of 64
+    # characters ran under the right panel)
+    from flyfish_mj.video.renderer import FrameInfo
+    from flyfish_mj.video.viewer import HELP_KEYS, HELP_WHAT
+
+    def width(labels: str, values: str) -> int:  # two columns, each as wide as its longest line, + a gap
+        return max(map(len, labels.splitlines())) + max(map(len, values.splitlines())) + 2
+
+    assert len(HELP_KEYS.splitlines()) == len(HELP_WHAT.splitlines()) == 4
+    assert width(HELP_KEYS, HELP_WHAT) <= 30
+    labels, values = FrameInfo(t=19.996, phase="under water (wet 100%)", speed=10.0, alpha=-0.3,
+                               wings=(1.57, 1.57), slowmo=1.0, height=-12.34).text()
+    assert width(labels + "\nthrottle", values + "\n1.0") <= 36

@@ -95,21 +95,21 @@ def test_stream_decodes_is_the_mcap_and_is_paced(tmp_path):
     params = Params()
     path = tmp_path / "same.mcap"
     said = []
-    live = LiveStreamer("127.0.0.1", 0, rate=1.0, wait_s=5.0, say=said.append)
+    live = LiveStreamer("127.0.0.1", 0, rate=1.0, log_rate_hz=250.0, wait_s=5.0, say=said.append)
     url = live.open(prepare(params)[0])  # the channels exist before any client connects
     assert re.fullmatch(r"ws://127\.0\.0\.1:\d+", url) and url in said[0]
-    a = Client(url, ("/tf", "/scene", "/state", "/events"))
+    a = Client(url, ("/tf", "/scene", "/state", "/events", "/events/list"))
     b = Client(url, ("/tf", "/state"))
     out = {}
 
     def run():
-        out["res"] = simulate(params, observers=(McapLogger(path, rate_hz=200.0), live))
+        out["res"] = simulate(params, observers=(McapLogger(path, rate_hz=250.0), live))
         out["end"] = time.perf_counter()
 
     th = threading.Thread(target=run)
     w0 = time.perf_counter()
     th.start()
-    got = {"/tf": [], "/scene": [], "/state": [], "/events": []}
+    got = {"/tf": [], "/scene": [], "/state": [], "/events": [], "/events/list": []}
     arrivals, b_count, late, late_got = [], 0, None, {"/scene": 0, "/state": 0}
     while th.is_alive() and time.perf_counter() - w0 < 20.0:
         for topic, ns, payload, dec in a.messages(0.02):
@@ -139,18 +139,18 @@ def test_stream_decodes_is_the_mcap_and_is_paced(tmp_path):
     assert sum(len(e.models) for e in scene.entities) >= 8
     assert {m.media_type for e in scene.entities for m in e.models} == {"model/gltf-binary"}
     frames = {t.child_frame_id for _, _, m in got["/tf"] for t in m.transforms}
-    assert {"flyfish", "wing_left", "wing_right", "flyfish_level"} <= frames
+    assert {"flyfish", "wing_left", "wing_right", "base_link"} <= frames
     # the same bytes as the MCAP of the same run, for every message received
     with open(path, "rb") as f:
         logged: dict = {}
         for _, c, m in make_reader(f).iter_messages():
             logged.setdefault((c.topic, m.log_time), []).append(m.data)
-    for topic in ("/tf", "/scene", "/state", "/events"):
+    for topic in ("/tf", "/scene", "/state", "/events", "/events/list"):
         for ns, payload, _ in got[topic]:
             assert payload in logged[(topic, ns)], (topic, ns)
-    for topic in ("/state", "/events"):  # a client there from the start gets every sample and event
+    for topic in ("/state", "/events", "/events/list"):  # a client there from the start gets every sample and event
         assert len(got[topic]) == sum(len(v) for k, v in logged.items() if k[0] == topic), topic
-    assert [e.name for _, _, e in got["/events"]] == [e[1] for e in res.events]
+    assert [e.name for _, _, e in got["/events"]] == ["run"] + [e[1] for e in res.events] + ["finished"]
     # paced to real time: arrival wall time against simulated time
     st, wt = np.array(arrivals).T
     slope = np.polyfit(st, wt, 1)[0]
@@ -199,7 +199,7 @@ def test_cli_live_serves_the_run(tmp_path):
             proc.kill()
     assert proc.returncode == 0, err
     summary = json.loads(out)  # stdout holds only the JSON; the live lines went to stderr
-    assert got["/scene"] >= 1 and got["/tf"] > 100 and got["/state"] > 100, got
+    assert got["/scene"] >= 1 and got["/tf"] == got["/state"] == 87, got  # 1.716 s at the default 50 Hz + the last tick
     assert t_last == pytest.approx(summary["simulated_time_s"], abs=0.01)
 
 
@@ -208,3 +208,89 @@ def test_live_flags_need_live(capsys):
     assert "apply only with --live" in capsys.readouterr().err
     assert main(["simulate", "--live", "--live-rate", "-1"]) == 2
     assert "--live-rate" in capsys.readouterr().err
+
+
+def test_a_live_run_ends_cleanly_and_says_so():
+    # after the run the server stays up while Foxglove is connected (the app shows a red
+    # "Connection failed" when a server stops under it), says the result, and stops once the client
+    # has disconnected; it says when a client connects, when the run starts and ends
+    params = Params().replace(**{"scenario.duration": 0.3})
+    said = []
+    live = LiveStreamer("127.0.0.1", 0, rate=None, wait_s=5.0, linger_s=None, say=said.append)
+    url = live.open(prepare(params)[0])
+    c = Client(url, ("/state", "/events/list"))
+    out = {}
+    th = threading.Thread(target=lambda: out.setdefault("res", simulate(params, observers=(live,))))
+    th.start()
+    lists = []
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and not any(m.startswith("live: still serving") for m in said):
+        lists += [dec for topic, _, _, dec in c.messages(0.05) if topic == "/events/list"]
+    lists += [dec for topic, _, _, dec in c.messages(0.5) if topic == "/events/list"]
+    assert th.is_alive() and live.server is not None and not c.closed  # the run is over, the view stays
+    assert lists[-1]["events"][0]["event"] == "finished" and lists[-1]["events"][0]["text"].startswith("finished: ok")
+    c.close()
+    th.join(timeout=10)
+    assert not th.is_alive() and out["res"].status == "ok" and live.server is None
+    text = "\n".join(said)
+    for line in (r"live: client \d+ connected", r"live: starting the run \(glide from a 35 deg, 10 m/s exit in still "
+                 r"water\), as fast as it runs, 1 client connected", r"live: run finished: ok, apex \d\.\d\d m",
+                 r"live: still serving while Foxglove is connected, so it keeps showing the run",
+                 r"live: client \d+ disconnected", r"live: no client connected; stopping the server"):
+        assert re.search(line, text), (line, said)
+
+
+def test_a_run_with_no_client_does_not_linger():
+    said = []
+    params = Params().replace(**{"scenario.duration": 0.05})
+    live = LiveStreamer("127.0.0.1", 0, rate=None, linger_s=None, say=said.append)
+    live.open(prepare(params)[0])
+    t0 = time.perf_counter()
+    simulate(params, observers=(live,))
+    assert time.perf_counter() - t0 < 5.0 and live.server is None
+    assert not any("still serving" in m for m in said)
+
+
+def test_every_interface_prints_real_addresses_and_warns():
+    said = []
+    with LiveStreamer("0.0.0.0", 0, say=said.append) as live:
+        port = live.server.port
+        assert live.url == f"ws://127.0.0.1:{port}"
+        with connect(live.url, subprotocols=[SUBPROTOCOL], open_timeout=5) as ws:  # it does listen there
+            assert json.loads(ws.recv(timeout=5))["op"] == "serverInfo"
+    text = "\n".join(said)
+    assert "ws://0.0.0.0" not in text and f"ws://127.0.0.1:{port} on this machine" in text
+    assert "WARNING: the run is exposed" in text and f"port {port}" in text
+    said.clear()
+    with LiveStreamer("127.0.0.1", 0, say=said.append):
+        pass
+    assert not any("WARNING" in m for m in said)
+
+
+def test_harmless_connection_events_print_nothing(tmp_path):
+    # a client that drops without a close handshake and a connection that is no WebSocket are
+    # normal on a network: the SDK's log lines about them stay off stderr
+    cmd = [sys.executable, "-m", "flyfish_mj.cli", "simulate", "--live", "--port", "0", "--live-rate", "1",
+           "--live-wait", "10", "--live-linger", "0", "--duration", "1.0"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stderr.readline()
+        m = re.search(r"on ws://127\.0\.0\.1:(\d+)", line)
+        assert m, line
+        port = int(m.group(1))
+        with socket.create_connection(("127.0.0.1", port)) as s:  # a probe that is no WebSocket
+            s.sendall(b"GET / HTTP/1.1\r\nHost: x\r\n\r\n")
+            time.sleep(0.2)
+        c = Client(f"ws://127.0.0.1:{port}", ("/state",))
+        n, deadline = 0, time.monotonic() + 20
+        while n < 10 and time.monotonic() < deadline:  # mid-run, the client crashes
+            n += sum(1 for _ in c.messages(0.05))
+        c.drop()
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0 and n > 0, err
+    lowered = err.lower()
+    assert "connection reset" not in lowered and "handshake" not in lowered and "error" not in lowered, err
+    assert re.search(r"live: client \d+ connected", err) and re.search(r"live: client \d+ disconnected", err), err

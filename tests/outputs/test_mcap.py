@@ -37,7 +37,7 @@ from flyfish_mj.params import Params, load_params
 from flyfish_mj.sim.simulate import simulate
 
 GOLDEN = Path(__file__).parent / "golden" / "mcap_short_run.json"
-TOPICS = {"/tf", "/scene", "/scene/forces", "/state", "/forces", "/events", "/sensors", "/mujoco/qpos"}
+TOPICS = {"/tf", "/scene", "/scene/forces", "/state", "/forces", "/events", "/events/list", "/sensors", "/mujoco/qpos"}
 # short deterministic glide: exit at t = 0, wings folding at 0.15 s
 SHORT = {"scenario.duration": 0.3, "scenario.fold_time": 0.15}
 
@@ -196,11 +196,14 @@ def _digest(path: Path) -> dict:
                          "pose": [m.pose.position.x, m.pose.position.y, m.pose.position.z, m.pose.orientation.x,
                                   m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w],
                          "scale": [m.scale.x, m.scale.y, m.scale.z]} for m in e.models],
-             "cylinders": len(e.cylinders), "cubes": [[c.size.x, c.size.y, c.size.z, c.color.a] for c in e.cubes]}
+             "cylinders": len(e.cylinders), "cubes": [[c.size.x, c.size.y, c.size.z, c.color.a] for c in e.cubes],
+             "sheets": [[t.points[0].z, t.color.a] for t in e.triangles]}
             for e in static.entities],
         "scene_arrows_2": {"log_time": by["/scene/forces"][1][0], "ids": [e.id for e in arrows.entities],
+                           "frames": [[e.frame_id, e.frame_locked] for e in arrows.entities],
                            "arrows": [[a.pose.position.x, a.pose.position.y, a.pose.position.z, a.shaft_length,
                                        a.head_length] for e in arrows.entities for a in e.arrows]},
+        "events_list_last": by["/events/list"][-1][1],
     }
 
 
@@ -353,7 +356,7 @@ def test_timestamps_are_simulated_ns_and_monotonic(short_run):
     assert last["/state"] == round(0.3 * 1e9)
     assert counts["/state"] == 76  # t = 0, then every 4 ms (250 Hz, every second 2 ms step)
     assert counts["/scene"] == 1  # meshes and water once, at t = 0
-    assert 5 <= counts["/scene/forces"] <= 7  # arrows at 20 Hz
+    assert counts["/scene/forces"] == 16  # arrows at 50 Hz: every 5th of the 76 samples
 
 
 def test_reruns_write_identical_bytes(short_run, tmp_path):
@@ -364,11 +367,39 @@ def test_reruns_write_identical_bytes(short_run, tmp_path):
 
 
 def test_log_rate_is_checked(tmp_path):
-    with pytest.raises(ConfigError, match="control rate"):
+    with pytest.raises(ConfigError, match="above the control rate"):
         simulate(short_params(), observers=(McapLogger(tmp_path / "x.mcap", rate_hz=5000.0),))
+    # a rate the 4 ms ticks cannot give is refused with the nearest ones, never rounded
+    with pytest.raises(ConfigError, match=r"250/N Hz: 250, 125, 83\.33, 62\.5, 50.*nearest: 62\.5 or 50 Hz"):
+        simulate(short_params(), observers=(McapLogger(tmp_path / "x.mcap", rate_hz=60.0),))
+    with pytest.raises(ConfigError, match="nearest: 250 or 125 Hz"):
+        simulate(short_params(), observers=(McapLogger(tmp_path / "x.mcap", rate_hz=200.0),))
     assert not list(tmp_path.iterdir())
     with pytest.raises(ConfigError, match="> 0"):
         McapLogger(tmp_path / "x.mcap", rate_hz=0.0)
+
+
+@pytest.mark.parametrize("given, every", [(None, 5), (250.0, 1), (125.0, 2), (83.33, 3), (62.5, 4), (50.0, 5)])
+def test_log_rate_is_logged_exactly(tmp_path, given, every):
+    # every accepted rate is the control rate over a whole number, and that is what the file holds
+    path = tmp_path / "r.mcap"
+    simulate(short_params(**{"scenario.duration": 0.1}), observers=(McapLogger(path, rate_hz=given),))
+    run = read_run(path)
+    assert float(run.metadata["log_rate_hz"]) == 250.0 / every
+    dt = np.diff(run.times["/state"])  # the last sample is the run's last tick, wherever it falls
+    np.testing.assert_allclose(dt[:-1], 0.004 * every, atol=1e-9)
+    assert 0.004 - 1e-9 <= dt[-1] <= 0.004 * every + 1e-9
+
+
+def test_default_log_rate_is_within_foxglove_display_limit():
+    from flyfish_mj.mcap import rate
+
+    for dt in (0.004, 0.003, 0.002, 0.001, 0.01, 0.05):
+        r = rate.default_rate(dt)
+        assert r <= rate.DISPLAY_LIMIT_HZ and (1.0 / dt) / r == round((1.0 / dt) / r)
+        n = rate.default_every(dt)  # the fewest ticks per sample that stay within the limit
+        assert n == 1 or rate.control_rate(dt) / (n - 1) > rate.DISPLAY_LIMIT_HZ
+    assert rate.default_rate(0.004) == 50.0
 
 
 def test_non_finite_values_are_skipped_not_written(tmp_path):
@@ -503,7 +534,9 @@ def test_read_run_gives_numpy_arrays(short_run):
     np.testing.assert_allclose(st["t"], run.times["/state"])
     assert run.channels["/mujoco/qpos"]["qpos"].shape == (76, 11)
     assert run.duration_s == pytest.approx(0.3)
-    assert [e[1] for e in run.events] == [e[1] for e in result.events] == ["exit", "fold"]
+    assert [e[1] for e in result.events] == ["exit", "fold"]
+    assert [e[1] for e in run.events] == ["run", "exit", "fold", "finished"]  # the logger's opening and closing lines
+    assert run.events[-1][2].startswith("finished: ok, apex ")  # 0.3 s: no glide distance yet
     assert run.params["scenario.fold_time"] == 0.15 and Params().replace(**run.params) == params
     assert run.result["status"] == "ok" and "wall_time_s" not in run.result
     assert set(run.attachments) == {"model.xml", "params.toml"}
@@ -559,12 +592,13 @@ def test_cli_rejects_log_rate_above_physics_rate(tmp_path, capsys):
 
 
 def test_bench_logs_the_run_it_times(tmp_path):
-    # the bench's file-size figure is that of the same run logged at 200 Hz (bytes are reproducible)
+    # the bench's file-size figure is that of the same run logged at the default rate (bytes are reproducible)
     params = short_params(**{"scenario.duration": 0.1})
     res = mcap_logging(params)
-    simulate(params, observers=(McapLogger(tmp_path / "same.mcap", rate_hz=250.0),))
-    assert res["mcap_200hz_file_mb"] == round((tmp_path / "same.mcap").stat().st_size / 1e6, 3)
-    assert res["plain_run_s"] > 0 and res["mcap_200hz_run_s"] > 0 and res["mcap_log_overhead"] > 0
+    simulate(params, observers=(McapLogger(tmp_path / "same.mcap"),))
+    assert res["mcap_log_rate_hz"] == 50.0
+    assert res["mcap_file_mb"] == round((tmp_path / "same.mcap").stat().st_size / 1e6, 3)
+    assert res["plain_run_s"] > 0 and res["mcap_run_s"] > 0 and res["mcap_log_overhead"] > 0
 
 
 def test_foxglove_layout_matches_the_log():
@@ -595,6 +629,21 @@ def test_foxglove_layout_matches_the_log():
             plotted.add(p["value"])
     assert {"/state.z", "/state.speed", "/state.alpha_deg", "/state.wing_left_deg", "/forces.aero_lift_mag",
             "/state.phase"} <= plotted
+    # a close, clean view: 1.2 m away, every frame's axes hidden (no line from the world origin)
+    cam = three_d[0]["cameraState"]
+    assert cam["distance"] == pytest.approx(1.2) and three_d[0]["scene"]["transforms"]["lineWidth"] == 0
+    frames = {"world", mcap_scene.LEVEL_FRAME, *MOVING_BODIES}
+    assert {k: v["visible"] for k, v in three_d[0]["transforms"].items()} == {f"frame:{f}": False for f in frames}
+    # legends beside the plots; lift and drag on a plot of their own (the entry's 50 N would flatten them)
+    plots = {k: v for k, v in panels.items() if k.startswith("Plot!")}
+    assert all(v["legendDisplay"] == "left" and v["showLegend"] for v in plots.values())
+    air = [v for v in plots.values() if {p["value"] for p in v["paths"]} == {"/forces.aero_lift_mag", "/forces.aero_drag_mag"}]
+    assert len(air) == 1
+    # the events from the topic that holds every one so far; the phases over a window short enough to label them
+    (table,) = [v for k, v in panels.items() if k.startswith("Table!")]
+    assert table["topicPath"] == "/events/list.events"
+    (phase,) = [v for k, v in panels.items() if k.startswith("StateTransitions!")]
+    assert 0 < phase["xAxisRange"] <= 3
 
 
 @pytest.mark.parametrize("kind", ["glide", "mission"])
@@ -630,7 +679,7 @@ def test_any_controller_phase_is_logged_with_its_code(tmp_path):
             pass
 
     path = tmp_path / "phases.mcap"
-    simulate(short_params(), observers=(SetPhase(), McapLogger(path, rate_hz=100.0)))
+    simulate(short_params(), observers=(SetPhase(), McapLogger(path, rate_hz=125.0)))
     states = [d for topic, _, _, d in decode_all(path) if topic == "/state"]  # validated against the schema
     seen = list(dict.fromkeys(s["phase"] for s in states))
     assert seen == names
@@ -639,3 +688,139 @@ def test_any_controller_phase_is_logged_with_its_code(tmp_path):
     assert len(set(PHASE_CODES.values())) == len(PHASE_CODES)
     assert {"water", "exit", "apex", "fold", "glide_end", "re-entry", "under water", "dive"} <= set(PHASE_CODES)
     assert read_run(path).channels["/state"]["phase"][-1] == names[-1]
+
+
+# ---- what a Foxglove user sees: arrows on the robot, events after a seek, the result ----------------
+@pytest.fixture(scope="module")
+def default_glide(tmp_path_factory):
+    """Returns (path, result, spy) of the 35 deg glide logged at the default rate; spy holds, per
+    logged tick, the root's world pose, the centre of buoyancy and the propeller site (copied live)."""
+    path = tmp_path_factory.mktemp("mcap") / "glide.mcap"
+    spy = {}
+
+    class Spy:
+        def start(self, run):
+            self.step(run)
+
+        def step(self, run):
+            if run.step % 5 == 0:  # the default 50 Hz: every 5th 4 ms tick
+                ix = run.ix
+                from flyfish_mj.physics.breakdown import SCALAR_OFFSET as S
+                spy[int(round(run.t * 1e9))] = (
+                    run.data.qpos[ix.root_qpos:ix.root_qpos + 7].copy(),
+                    np.array([run.loads[S["cob_x"]], run.loads[S["cob_y"]], run.loads[S["cob_z"]]]),
+                    run.data.site_xpos[ix.propeller_site].copy())
+
+        def event(self, *a):
+            pass
+
+        def finish(self, run, result):
+            pass
+
+    result = simulate(Params(), observers=(McapLogger(path), Spy()))
+    return path, result, spy
+
+
+def test_force_arrows_are_drawn_on_the_moving_robot(default_glide):
+    # the arrows live in the level frame that /tf moves with the robot, locked to it, and are
+    # sampled at /tf's own times: between two samples they move with the robot (they used to be
+    # world-fixed at ~21 Hz, trailing the robot by up to 0.38 m); their points are the CG (the
+    # frame's origin), the centre of buoyancy and the propeller, in that frame
+    path, result, spy = default_glide
+    msgs = decode_all(path)
+    tf_times = [t for topic, t, _, _ in msgs if topic == "/tf"]
+    arrows = [(t, d) for topic, t, _, d in msgs if topic == "/scene/forces"]
+    assert [t for t, _ in arrows] == tf_times
+    checked = 0
+    for t, upd in arrows:
+        (ent,) = upd.entities
+        assert ent.frame_id == mcap_scene.LEVEL_FRAME == "base_link" and ent.frame_locked
+        if t not in spy:
+            continue
+        q, cob, prop = spy[t]
+        yaw = math.atan2(2.0 * (q[3] * q[6] + q[4] * q[5]), 1.0 - 2.0 * (q[5] ** 2 + q[6] ** 2))
+        c, s = math.cos(yaw), math.sin(yaw)
+        in_level = lambda p: np.array([c * (p[0] - q[0]) + s * (p[1] - q[1]), -s * (p[0] - q[0]) + c * (p[1] - q[1]),
+                                       p[2] - q[2]])
+        by_name = {kv.key: a for a, kv in zip(ent.arrows, ent.metadata)}
+        for name, a in by_name.items():
+            p = np.array([a.pose.position.x, a.pose.position.y, a.pose.position.z])
+            want = in_level(cob) if name == "buoyancy" else in_level(prop) if name == "thrust" else np.zeros(3)
+            np.testing.assert_allclose(p, want, atol=1e-9, err_msg=name)
+            assert np.linalg.norm(p) < 0.3, name  # on the 0.4 m robot, not behind it
+            checked += 1
+    assert checked > 80
+
+
+def test_arrow_lengths_read_in_air_and_in_water():
+    # logarithmic: the air loads (0.1 - 1 N) and the water loads (3.5 - 150 N) both draw at the
+    # robot's scale, and a bigger load always draws longer
+    L = mcap_scene.arrow_length
+    assert 0.03 < L(0.25) < 0.05 and 0.10 < L(1.0) < 0.12 and 0.2 < L(3.5) < 0.22 and 0.5 < L(100.0) < 0.6
+    f = np.geomspace(1e-3, 1e3, 200)
+    assert np.all(np.diff([L(x) for x in f]) > 0)
+    upd = mcap_scene.force_arrows(0, {n: (0.0, 0.0, 0.0) for n, _ in mcap_scene.ARROWS},
+                                  {"aero_lift": (0.0, 0.0, 1.0), "aero_drag": (-0.2, 0.0, 0.0), "buoyancy": (0, 0, 0),
+                                   "thrust": (0, 0, 0), "hydro_force": (0.0, 0.0, 0.0)})
+    lift, drag = upd.entities[0].arrows
+    assert lift.shaft_length + lift.head_length == pytest.approx(L(1.0))
+    assert drag.shaft_length + drag.head_length == pytest.approx(L(0.2))
+
+
+@pytest.mark.parametrize("kind", ["glide", "mission"])
+def test_events_list_carries_every_earlier_event_at_any_time(tmp_path, kind):
+    # after a seek Foxglove gives a panel the latest message of a topic: the latest /events/list
+    # message at or before any time must hold every /events entry up to that time, newest first
+    path = tmp_path / f"{kind}.mcap"
+    res = simulate(Params().replace(**{"scenario.kind": kind}), observers=(McapLogger(path),))
+    msgs = decode_all(path)  # validated against the stored JSON Schema
+    events = [(t, d) for topic, t, _, d in msgs if topic == "/events"]
+    lists = [(t, d) for topic, t, _, d in msgs if topic == "/events/list"]
+    assert len(lists) == len(events) == len(res.events) + 2  # + the "run" and "finished" lines
+    end = max(t for _, t, _, _ in msgs)
+    for probe in np.linspace(0, end, 97).round().astype(int).tolist() + [t for t, _ in events]:
+        latest = [d for t, d in lists if t <= probe][-1]
+        earlier = [e for t, e in events if t <= probe]
+        assert latest["count"] == len(latest["events"]) == len(earlier)
+        assert [(e["event"], e["text"]) for e in reversed(latest["events"])] == [(e.name, e.message) for e in earlier]
+        assert all(abs(e["t"] - (x.timestamp.seconds + x.timestamp.nanos * 1e-9)) <= 5e-4
+                   for e, x in zip(reversed(latest["events"]), earlier))
+    assert events[0][1].name == "run" and events[-1][1].name == "finished"
+    first = lists[0][1]["events"][0]
+    assert first["event"] == "run" and kind in first["text"] and "still water" in first["text"]
+    s = res.summary()
+    closing = lists[-1][1]["events"][0]
+    assert closing["event"] == "finished"
+    assert closing["text"].startswith(f"finished: ok, glide {s['glide_distance_m']:.2f} m")
+    assert f"apex {s['apex_height_m']:.2f} m" in closing["text"]
+    assert lists[-1][0] == events[-1][0] == end  # at the run's last time, on screen at the end
+
+
+def test_float_logs_its_result_and_no_meaningless_alpha(tmp_path):
+    # a float has no simulation events: the list still opens with the run and closes with the
+    # result; at rest the air flow has no direction, so alpha and beta are left out, not +-180 deg
+    path = tmp_path / "float.mcap"
+    res = simulate(Params().replace(**{"scenario.kind": "float", "scenario.duration": 2.0}),
+                   observers=(McapLogger(path),))
+    run = read_run(path)
+    assert [e[1] for e in run.events] == ["run", "finished"]
+    s = res.summary()
+    assert f"draft {s['draft_m']:.3f} m" in run.events[-1][2] and f"buoyancy {s['buoyancy_n']:.2f} N" in run.events[-1][2]
+    st = run.channels["/state"]
+    slow = st["airspeed"] < 0.5
+    assert slow.sum() > 0.9 * len(slow)
+    assert np.isnan(st["alpha_deg"][slow]).all() and np.isnan(st["beta_deg"][slow]).all()
+    assert np.isfinite(st["alpha_deg"][~slow]).all()
+    for topic, _, _, d in decode_all(path):  # and every message still validates
+        if topic == "/state":
+            assert ("alpha_deg" in d) == (d["airspeed"] >= 0.5)
+
+
+def test_still_water_has_no_moving_sea_topic(short_run, tmp_path):
+    with open(short_run[0], "rb") as f:
+        topics = {c.topic for c in make_reader(f).get_summary().channels.values()}
+    assert "/scene/water" not in topics
+    sea = tmp_path / "sea.mcap"
+    simulate(short_params(**{"waves.kind": "regular", "waves.height": 0.1, "waves.period": 1.5}),
+             observers=(McapLogger(sea),))
+    assert read_run(sea).counts["/scene/water"] >= 2

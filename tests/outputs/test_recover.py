@@ -25,7 +25,7 @@ def whole(tmp_path_factory):
     """A complete 1.2 s mission log and its bytes."""
     path = tmp_path_factory.mktemp("recover") / "whole.mcap"
     simulate(Params().replace(**{"scenario.kind": "mission", "scenario.duration": 1.2}),
-             observers=(McapLogger(path, rate_hz=200.0),))
+             observers=(McapLogger(path, rate_hz=250.0),))
     return path, path.read_bytes(), read_run(path)
 
 
@@ -59,9 +59,11 @@ def test_sigkilled_run_inspects_and_renders(tmp_path, capsys):
     assert not run.complete and run.truncation["end_s"] == pytest.approx(end)
     assert run.truncation["readable_bytes"] <= run.truncation["file_bytes"]
     assert run.result is None and run.params["scenario.kind"] == "mission"
-    # the cut may fall between one tick's /tf and its /state: /state ends at the last tick or the one before
+    # the cut may fall between one sample's /tf and its /state: /state ends at the last sample or
+    # the one before (the default 50 Hz: 20 ms apart)
+    period = 1.0 / float(run.metadata["log_rate_hz"])
     last_state = float(run.times["/state"][-1])
-    assert end - 0.0041 <= last_state <= end + 1e-12
+    assert end - period - 1e-6 <= last_state <= end + 1e-12
 
     video = tmp_path / "killed.mp4"
     assert main(["render", str(part), "--out", str(video), "--width", "64", "--height", "48", "--fps", "10"]) == 0

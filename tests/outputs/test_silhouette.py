@@ -35,7 +35,7 @@ RX90 = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])  # three.js rotateX(+pi/2)
 @pytest.fixture(scope="module")
 def glide(tmp_path_factory):
     path = tmp_path_factory.mktemp("silhouette") / "glide.mcap"
-    simulate(Params(), observers=(McapLogger(path, rate_hz=100.0),))
+    simulate(Params(), observers=(McapLogger(path, rate_hz=125.0),))
     scene, tfs, qpos, events = None, [], [], {}
     for topic, ns, msg in iter_decoded(path, ["/scene", "/tf", "/mujoco/qpos", "/events"]):
         if topic == "/scene" and scene is None:

@@ -51,7 +51,7 @@ def short_run(tmp_path_factory):
     from flyfish_mj.mcap.logger import McapLogger
 
     d = tmp_path_factory.mktemp("video")
-    log = McapLogger(d / "run.mcap", rate_hz=200.0)
+    log = McapLogger(d / "run.mcap", rate_hz=250.0)
     rec = VideoRecorder(d / "track.mp4", camera="track", width=W, height=H, fps=10, slowmo=2.4, mcap=log)
     res = simulate(SHORT, observers=(log, rec))
     assert res.status == "ok"
@@ -197,12 +197,12 @@ def test_qpos_interpolation():
 
 def test_overlay_text():
     labels, values = FrameInfo(t=0.5, phase="glide", speed=9.81, alpha=math.radians(4.0),
-                               wings=(math.pi / 2, math.pi / 4), slowmo=4).text()
-    assert labels.splitlines() == ["t", "phase", "speed", "alpha", "wings L/R"]
-    assert values.splitlines() == ["0.500 s  (4x slow)", "glide", "9.81 m/s", "4.0 deg", "90 / 45 deg"]
-    assert FrameInfo(t=0.0).text()[1].splitlines()[1:] == ["-"] * 4
-    values = FrameInfo(t=0.0, alpha=-1e-5, wings=(-1e-4, 0.0)).text()[1].splitlines()
-    assert values[3:] == ["0.0 deg", "0 / 0 deg"]  # no "-0"
+                               wings=(math.pi / 2, math.pi / 4), slowmo=4, height=-0.512).text()
+    assert labels.splitlines() == ["t", "phase", "height", "speed", "alpha", "wings L/R"]
+    assert values.splitlines() == ["0.500 s  (4x slow)", "glide", "-0.51 m", "9.81 m/s", "4.0 deg", "90 / 45 deg"]
+    assert FrameInfo(t=0.0).text()[1].splitlines()[1:] == ["-"] * 5
+    values = FrameInfo(t=0.0, alpha=-1e-5, wings=(-1e-4, 0.0), height=-1e-4).text()[1].splitlines()
+    assert values[2:] == ["0.00 m", "-", "0.0 deg", "0 / 0 deg"]  # no "-0"
 
 
 @pytest.mark.parametrize("args", [

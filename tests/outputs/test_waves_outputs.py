@@ -56,8 +56,8 @@ def test_the_mcap_draws_the_moving_sea_around_the_robot(logged):
         assert np.ptp(pts[:, 2]) > 0.2  # crests and troughs: the 0.3 m wave is in the patch
     # the still-water sheet lies below the troughs; /state carries the surface under the robot
     sheet = [d for topic, _, _, d in msgs if topic == "/scene"][0]
-    cube = [e for e in sheet.entities if e.id == "water"][0].cubes[0]
-    assert cube.pose.position.z == pytest.approx(-0.15 - 0.01)
+    surface = [e for e in sheet.entities if e.id == "water"][0].triangles[0]
+    assert [p.z for p in surface.points] == [pytest.approx(-0.15 - 0.01)] * 4
     t0, s0 = state[0]
     assert s0["surface_z"] == pytest.approx(W.elevation(C, off, n, s0["x"], s0["y"], 0.0), abs=1e-9)
     assert s0["surface_z"] == pytest.approx(0.15, abs=0.01)  # it starts on the crest
@@ -67,6 +67,10 @@ def test_still_water_has_no_moving_sea_and_the_sheet_at_the_surface(logged):
     path, _ = logged["still"]
     msgs = decode_all(path)
     assert not [1 for topic, *_ in msgs if topic == "/scene/water"]
+    sheet = [d for topic, _, _, d in msgs if topic == "/scene"][0]
+    water = [e for e in sheet.entities if e.id == "water"][0].triangles
+    assert {p.z for p in water[0].points} == {-0.001}  # the surface; then layers down to the seabed
+    assert [t.points[0].z for t in water[1:]] == [-1.0, -2.0, -3.0, -4.0] and water[-1].color.a == 1.0
     assert all(d["surface_z"] == 0.0 for topic, _, _, d in msgs if topic == "/state")
 
 
