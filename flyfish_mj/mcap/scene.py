@@ -30,12 +30,13 @@ WORLD = "world"
 # pick a frame of that name as a 3D panel's display frame when no layout says otherwise)
 LEVEL_FRAME = "base_link"
 # Arrow length (m) = ARROW_LENGTH_M ln(1 + |F| / ARROW_REF_N): the loads span three decades
-# (0.1 N of drag in the air, 1 N of lift, 3.5 N of buoyancy, 100+ N at a water entry), so a
-# linear scale draws either the air loads as stubs or the water loads far past the 0.4 m robot;
-# the logarithm draws 0.25 N as 4 cm, 1 N as 11 cm, 3.5 N as 21 cm, 100 N as 53 cm. Each arrow's
-# magnitude is in its entity's metadata (hover it) and in /forces.
-ARROW_LENGTH_M = 0.10
-ARROW_REF_N = 0.5
+# (0.13 N of drag in the air, 0.5-1 N of lift, 3.5 N of buoyancy, 100+ N at a water entry), so a
+# linear scale draws either the air loads as stubs inside the hull or the water loads far past the
+# 0.4 m robot; the logarithm draws 0.13 N as 6 cm (clear of the 5 cm hull), 0.5 N as 15 cm, 1 N as
+# 20 cm, 3.5 N as 30 cm, 100 N as 60 cm. Each arrow's magnitude is in its entity's metadata (hover
+# it) and in /forces.
+ARROW_LENGTH_M = 0.09
+ARROW_REF_N = 0.125
 WATER_RGBA = (0.10, 0.40, 0.70, 0.35)  # the surface sheet (drawn from both sides)
 # under the surface: translucent layers every WATER_LAYER_STEP m down to the seabed and the
 # seabed itself, so a camera under water looks through blue water onto a floor, not into the sky

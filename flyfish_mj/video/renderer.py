@@ -27,7 +27,7 @@ UNDERWATER_FOG_RGBA = (0.05, 0.24, 0.34, 1.0)
 UNDERWATER_VISIBILITY_M = 6.0
 # the close-up of a world-fixed camera's frame: a tracking view from the robot's right side
 # (like "side"), distance m, azimuth and elevation deg; its margin from the frame's corner, px
-INSET_VIEW = (1.5, 115.0, -22.0)
+INSET_VIEW = (1.0, 115.0, -22.0)
 INSET_MARGIN_PX = 8
 
 

@@ -181,10 +181,14 @@ class ViewerObserver:
 
 
 def eye_under_water(cam, run) -> bool:
-    """Returns True when a free or tracking MjvCamera's eye is below the water surface under it."""
+    """Returns True when a free or tracking MjvCamera's eye is below the water surface under it
+    (a tracking camera looks at the tracked body's centre of mass in the state shown: its own
+    lookat is that of the last frame drawn, late on a slow display)."""
     el, az = np.radians(cam.elevation), np.radians(cam.azimuth)
     forward = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
-    eye = np.asarray(cam.lookat) - cam.distance * forward
+    tracking = int(cam.type) == int(mujoco.mjtCamera.mjCAMERA_TRACKING) and cam.trackbodyid >= 0
+    target = run.data.subtree_com[cam.trackbodyid] if tracking else cam.lookat
+    eye = np.asarray(target) - cam.distance * forward
     sea = getattr(run, "callback", None)
     surface = 0.0
     if sea is not None:

@@ -161,3 +161,25 @@ def test_the_overlay_and_the_keys_fit_the_default_window_with_both_panels():
     labels, values = FrameInfo(t=19.996, phase="under water (wet 100%)", speed=10.0, alpha=-0.3,
                                wings=(1.57, 1.57), slowmo=1.0, height=-12.34).text()
     assert width(labels + "\nthrottle", values + "\n1.0") <= 36
+
+
+def test_the_view_fogs_only_while_its_eye_is_under_the_surface():
+    # the tracking camera 2 m behind the CG and 15 deg above it: its eye is 0.52 m above the CG
+    from types import SimpleNamespace
+
+    import mujoco
+
+    from flyfish_mj.video.viewer import eye_under_water
+
+    cam = mujoco.MjvCamera()
+    cam.type, cam.trackbodyid = mujoco.mjtCamera.mjCAMERA_TRACKING, 1
+    cam.distance, cam.azimuth, cam.elevation = 2.0, 120.0, -15.0
+    cam.lookat[:] = (0.0, 0.0, 5.0)  # the last frame's, stale: not what decides
+
+    def run(z):
+        return SimpleNamespace(data=SimpleNamespace(subtree_com=np.array([[0.0, 0.0, 0.0], [3.0, 0.0, z]])),
+                               callback=None, t=0.0)
+
+    rise = 2.0 * np.sin(np.radians(15.0))
+    assert eye_under_water(cam, run(-rise - 0.01)) and not eye_under_water(cam, run(-rise + 0.01))
+    assert not eye_under_water(cam, run(1.0))

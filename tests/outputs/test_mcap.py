@@ -756,7 +756,7 @@ def test_arrow_lengths_read_in_air_and_in_water():
     # logarithmic: the air loads (0.1 - 1 N) and the water loads (3.5 - 150 N) both draw at the
     # robot's scale, and a bigger load always draws longer
     L = mcap_scene.arrow_length
-    assert 0.03 < L(0.25) < 0.05 and 0.10 < L(1.0) < 0.12 and 0.2 < L(3.5) < 0.22 and 0.5 < L(100.0) < 0.6
+    assert 0.06 < L(0.13) < 0.07 and 0.19 < L(1.0) < 0.21 and 0.29 < L(3.5) < 0.31 and 0.59 < L(100.0) < 0.61
     f = np.geomspace(1e-3, 1e3, 200)
     assert np.all(np.diff([L(x) for x in f]) > 0)
     upd = mcap_scene.force_arrows(0, {n: (0.0, 0.0, 0.0) for n, _ in mcap_scene.ARROWS},

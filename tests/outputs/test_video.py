@@ -24,6 +24,7 @@ from flyfish_mj.errors import ConfigError
 from flyfish_mj.params import Params
 from flyfish_mj.video.gl import RenderError
 from flyfish_mj.video.renderer import FrameInfo, SceneRenderer
+from flyfish_mj.sim.model import indices
 from flyfish_mj.sim.simulate import prepare, simulate
 from flyfish_mj.video.mp4 import Mp4Writer
 from flyfish_mj.video.recorder import VideoRecorder, frame_count
@@ -379,3 +380,49 @@ def test_bench_hook():
     out = rendering(Params(), frames=3)
     assert out["render_fps_640x480"] > 0.0
     assert out["render_backend"] in ("egl", "osmesa", "glfw")
+
+
+def _yellow(rgb: np.ndarray) -> np.ndarray:
+    """Pixels of the robot's yellow hull (R, G high, B low)."""
+    r, g, b = (rgb[..., i].astype(int) for i in range(3))
+    return (r > 170) & (g > 120) & (b < 100)
+
+
+def test_under_the_surface_the_camera_looks_through_water():
+    # a camera below the surface draws MuJoCo's fog in the water's colour: no sky, no bright floor
+    from flyfish_mj.video.renderer import UNDERWATER_FOG_RGBA
+
+    model, data = prepare(Params())
+    root = indices(model).root_qpos
+    pics = {}
+    with SceneRenderer(model, 160, 120, "track") as r:
+        for z in (1.0, -1.5):
+            data.qpos[root + 2] = z
+            mujoco.mj_forward(model, data)
+            pics[z] = (r.render(data), r.underwater)
+    assert pics[1.0][1] is False and pics[-1.5][1] is True
+    under = pics[-1.5][0].reshape(-1, 3).astype(float)
+    fog = np.array(UNDERWATER_FOG_RGBA[:3]) * 255
+    far = np.linalg.norm(under - fog, axis=1) < 40  # the background: the water's colour
+    assert far.mean() > 0.5
+    top = pics[1.0][0][:20].reshape(-1, 3).astype(float)  # above water the top rows are sky
+    assert (top[:, 2] > 200).mean() > 0.5
+    assert _yellow(pics[-1.5][0]).sum() > 20  # and the robot is still seen, close by
+
+
+def test_the_side_view_has_a_close_up_of_the_robot():
+    # the side camera holds the whole ~15 m glide, where the 0.4 m robot is ~20 px long; its
+    # lower right corner shows it from a tracking camera 1 m away
+    model, data = prepare(Params())
+    root = indices(model).root_qpos
+    data.qpos[root:root + 3] = (5.0, 0.0, 1.5)
+    mujoco.mj_forward(model, data)
+    w, h = 640, 480
+    with SceneRenderer(model, w, h, "side") as r, SceneRenderer(model, w, h, "side", inset=False) as plain:
+        a, b = r.render(data), plain.render(data)
+        mask = r.robot_mask(data)  # the robot in the whole-glide view (the close-up is not in the mask)
+    y0, x0 = h - h // 3 - 8, w - w // 3 - 8  # the close-up's corner (the image's top row first)
+    corner = _yellow(a[y0:, x0:])
+    assert corner.sum() > 10 * mask.sum() and corner.sum() > 300  # the same robot, ten times the pixels
+    assert np.array_equal(a[: y0 - 4], b[: y0 - 4])  # the rest of the picture is the plain side view
+    assert 0 < mask.sum() < 800
