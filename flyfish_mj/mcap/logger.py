@@ -44,10 +44,11 @@ ARROW_RATE_HZ = 50.0
 WATER_RATE_HZ = 12.5  # the moving water surface (waves) redraws this often: smooth in playback, ~30 KB a frame
 BATCH_TICKS = 128  # log ticks encoded together (0.51 s at 250 Hz): numpy work amortised
 # The writer keeps the open chunk in memory and writes it whole, so a SIGKILL loses the open
-# chunk: with mcap's default 1 MiB that was up to 1.4 s of a mission at 200 Hz (and all of a
-# glide killed before 0.9 s); 256 KiB loses at most 0.35 s, for the same file size (1.140 vs
-# 1.154 MB) and no wall time measurable above run-to-run noise (mission 5 s: 0.90 vs 0.905 s median).
-CHUNK_BYTES = 256 * 1024
+# chunk. A chunk holds a span of simulated time set by the data rate: with 256 KiB, 0.26 s of a
+# mission logged at 250 Hz but 1.22 s at the default 50 Hz; 64 KiB holds 0.32 s at 50 Hz (0.065 s
+# at 250 Hz), for a 2 % larger file (575 vs 564 kB) and the same CPU time (mission, best of 5
+# interleaved: 0.469 vs 0.463 s).
+CHUNK_BYTES = 64 * 1024
 
 
 @functools.lru_cache(maxsize=1)

@@ -16,6 +16,7 @@ import pytest
 from flyfish_mj.cli import main
 from flyfish_mj.mcap.logger import CHUNK_BYTES, McapLogger
 from flyfish_mj.mcap.reader import read_run
+from flyfish_mj.mcap.recover import scan
 from flyfish_mj.params import Params
 from flyfish_mj.sim.simulate import simulate
 
@@ -37,10 +38,15 @@ def test_sigkilled_run_inspects_and_renders(tmp_path, capsys):
            "--set", "scenario.hops=20", "--mcap", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
-        deadline = time.monotonic() + 30.0
-        while time.monotonic() < deadline and (not part.exists() or part.stat().st_size < 3 * CHUNK_BYTES // 2):
+        # the header, metadata and attachments (~0.1 MB) come first: wait until a few chunks of
+        # messages are on disk (each CHUNK_BYTES uncompressed: ~0.3 s of the default 50 Hz log)
+        deadline, end_ns = time.monotonic() + 30.0, 0
+        while time.monotonic() < deadline and end_ns < 1_000_000_000:
             assert proc.poll() is None, proc.stderr.read().decode()
-            time.sleep(0.02)
+            if part.exists():
+                with open(part, "rb") as f:
+                    end_ns = scan(f).end_ns or 0
+            time.sleep(0.05)
         os.kill(proc.pid, signal.SIGKILL)
     finally:
         proc.wait(timeout=10)
@@ -69,7 +75,8 @@ def test_sigkilled_run_inspects_and_renders(tmp_path, capsys):
     assert main(["render", str(part), "--out", str(video), "--width", "64", "--height", "48", "--fps", "10"]) == 0
     cap = capsys.readouterr()
     assert "is truncated" in cap.err and f"up to t = {end:.4f} s" in cap.err
-    assert video.stat().st_size > 0 and f"{int(end * 10 + 1e-9) + 1} frames" in cap.out  # frames at k / fps <= end
+    q_end = float(run.times["/mujoco/qpos"][-1])  # the last pose, up to a log period before the end
+    assert video.stat().st_size > 0 and f"{int(q_end * 10 + 1e-9) + 1} frames" in cap.out  # frames at k / fps <= it
 
 
 def test_every_cut_reads_a_prefix_of_the_run(whole, tmp_path):
