@@ -93,7 +93,10 @@ def test_view_opens_draws_moves_and_obeys_the_keys(display, tmp_path):
                 break
             time.sleep(0.2)
         assert first is not None, "the window stayed blank"
-        assert _changes(display, first) > 0.002  # the robot moved, the overlay's time changed
+        # the first change may be the camera turning to track the robot, before the run starts
+        # (a second or more on a loaded machine): wait for a second one, the run moving it
+        assert _changes(display, first) > 0.002
+        assert _changes(display, screenshot(display), timeout=10.0) > 0.002  # the robot moved, the overlay's time changed
         time.sleep(1.0)  # let it glide a while (0.5 s simulated) before the keys
         wid = subprocess.run(["xdotool", "search", "--name", "MuJoCo"], env=env, capture_output=True,
                              text=True).stdout.split()

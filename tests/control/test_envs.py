@@ -198,7 +198,8 @@ def test_an_episode_logs_to_mcap(tmp_path):
     env.close()
     run = read_run(tmp_path / "glide.mcap")
     assert run.result["glide_distance_m"] == pytest.approx(total, abs=1e-6)
-    assert [e[1] for e in run.events][:1] == ["exit"] and "glide_end" in [e[1] for e in run.events]
+    names = [e[1] for e in run.events]  # the logger opens with the run's line and closes with its result
+    assert names[:2] == ["run", "exit"] and "glide_end" in names and names[-1] == "finished"
 
 
 def test_the_scripted_mission_hops_and_is_paid_per_energy():
