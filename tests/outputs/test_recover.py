@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from flyfish_mj.cli import main
-from flyfish_mj.mcap.logger import CHUNK_BYTES, McapLogger
+from flyfish_mj.mcap.logger import McapLogger
 from flyfish_mj.mcap.reader import read_run
 from flyfish_mj.mcap.recover import scan
 from flyfish_mj.params import Params
@@ -39,7 +39,7 @@ def test_sigkilled_run_inspects_and_renders(tmp_path, capsys):
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
         # the header, metadata and attachments (~0.1 MB) come first: wait until a few chunks of
-        # messages are on disk (each CHUNK_BYTES uncompressed: ~0.3 s of the default 50 Hz log)
+        # messages are on disk (each logger.CHUNK_BYTES uncompressed: ~0.3 s of the default 50 Hz log)
         deadline, end_ns = time.monotonic() + 30.0, 0
         while time.monotonic() < deadline and end_ns < 1_000_000_000:
             assert proc.poll() is None, proc.stderr.read().decode()
