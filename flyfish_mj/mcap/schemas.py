@@ -19,9 +19,12 @@ from ..physics.breakdown import MOMENTS, VECTORS
 # level frame is base_link, /scene/forces is drawn in it, /events/list, alpha/beta absent at low
 # airspeed, /scene/water only in waves)
 FORMAT = "flyfish_mj.mcap/3"
-# below this airspeed (m/s) the air flow's direction means nothing (a float drifting at mm/s turns
-# it through +-180 deg): /state leaves out alpha_deg and beta_deg, the video prints "-"
-ALPHA_MIN_AIRSPEED = 0.5
+# below this airspeed (m/s) the angle of attack means nothing for the robot: the air's dynamic
+# pressure is 1.4 Pa, 2 % of the 61 Pa of the 10 m/s exit, and the flow's direction follows
+# whatever moves the robot slowly (a float at rest turns it through +-180 deg; in a Douglas 2 sea
+# the orbital motion moves it at up to 0.65 m/s and swings it through +-180 deg too). /state
+# leaves out alpha_deg and beta_deg there, the video and the viewer print "-".
+ALPHA_MIN_AIRSPEED = 1.5
 
 # Phases the controllers report (sim/controllers.py); codes are stable so plots of phase_code
 # compare across runs (new phases get new codes, none is reused). /state.phase carries the
@@ -40,8 +43,8 @@ STATE_FIELDS: tuple[tuple[str, str], ...] = (
     ("speed", "|v|, m/s"),
     ("airspeed", "speed relative to the air (wind included), m/s"),
     ("water_speed", "speed relative to the water, m/s"),
-    ("alpha_deg", "angle of attack of the air flow on the body, deg; absent below 0.5 m/s airspeed"),
-    ("beta_deg", "sideslip angle of the air flow, deg; absent below 0.5 m/s airspeed"),
+    ("alpha_deg", "angle of attack of the air flow on the body, deg; absent below 1.5 m/s airspeed"),
+    ("beta_deg", "sideslip angle of the air flow, deg; absent below 1.5 m/s airspeed"),
     ("roll_deg", "roll, deg (+ right wing down); R = Rz(yaw) Ry(-pitch) Rx(roll)"),
     ("pitch_deg", "pitch, deg (+ nose up)"),
     ("yaw_deg", "yaw, deg (+ nose left)"),

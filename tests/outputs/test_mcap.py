@@ -796,24 +796,37 @@ def test_events_list_carries_every_earlier_event_at_any_time(tmp_path, kind):
     assert lists[-1][0] == events[-1][0] == end  # at the run's last time, on screen at the end
 
 
-def test_float_logs_its_result_and_no_meaningless_alpha(tmp_path):
+@pytest.mark.parametrize("sea", ["still", "douglas2"])
+def test_float_logs_its_result_and_no_meaningless_alpha(tmp_path, sea):
     # a float has no simulation events: the list still opens with the run and closes with the
-    # result; at rest the air flow has no direction, so alpha and beta are left out, not +-180 deg
+    # result; at rest, or moved by the waves, the air flow's direction swings through +-180 deg and
+    # means nothing for the robot: alpha and beta are left out (the glide keeps them throughout)
+    from flyfish_mj.mcap.schemas import ALPHA_MIN_AIRSPEED
+    from flyfish_mj.params import sea_state_overrides
+
     path = tmp_path / "float.mcap"
-    res = simulate(Params().replace(**{"scenario.kind": "float", "scenario.duration": 2.0}),
+    waves = sea_state_overrides(sea) if sea != "still" else {}
+    res = simulate(Params().replace(**{"scenario.kind": "float", "scenario.duration": 3.0, **waves}),
                    observers=(McapLogger(path),))
     run = read_run(path)
     assert [e[1] for e in run.events] == ["run", "finished"]
     s = res.summary()
     assert f"draft {s['draft_m']:.3f} m" in run.events[-1][2] and f"buoyancy {s['buoyancy_n']:.2f} N" in run.events[-1][2]
     st = run.channels["/state"]
-    slow = st["airspeed"] < 0.5
-    assert slow.sum() > 0.9 * len(slow)
-    assert np.isnan(st["alpha_deg"][slow]).all() and np.isnan(st["beta_deg"][slow]).all()
-    assert np.isfinite(st["alpha_deg"][~slow]).all()
+    assert np.all(st["airspeed"] < ALPHA_MIN_AIRSPEED)
+    assert np.isnan(st["alpha_deg"]).all() and np.isnan(st["beta_deg"]).all()
+    if sea != "still":
+        assert st["speed"].max() > 0.3  # the waves move it
     for topic, _, _, d in decode_all(path):  # and every message still validates
         if topic == "/state":
-            assert ("alpha_deg" in d) == (d["airspeed"] >= 0.5)
+            assert "alpha_deg" not in d and "beta_deg" not in d
+
+
+def test_alpha_is_logged_wherever_the_robot_flies_or_swims_fast(default_glide):
+    from flyfish_mj.mcap.schemas import ALPHA_MIN_AIRSPEED
+
+    st = read_run(default_glide[0]).channels["/state"]
+    assert np.all(st["airspeed"] >= ALPHA_MIN_AIRSPEED) and np.isfinite(st["alpha_deg"]).all()
 
 
 def test_still_water_has_no_moving_sea_topic(short_run, tmp_path):
