@@ -29,12 +29,13 @@ environment draws the same factors per world.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any, Mapping
 
 import numpy as np
 
-from ..params import Params
+from ..params import Params, Waves
 from ..physics import waves as wv
 
 G_STD = 9.80665
@@ -125,14 +126,24 @@ def draw(rng: np.random.Generator, ranges: Mapping[str, tuple[float, float] | No
     return out
 
 
+# the shortest peak period the sea model takes (s): params' waves.period lower bound
+MIN_PEAK_PERIOD = next(f for f in dataclasses.fields(Waves) if f.name == "period").metadata["min"]
+
+
 def apply(params: Params, values: Mapping[str, float]) -> Params:
     """Returns params with the drawn factors set (the sensor noise is the env's, not a parameter)."""
     kw: dict[str, Any] = {}
     hs = values.get("sea_hs")
+    tp = values.get("sea_tp")
+    if hs is not None and hs > 0.0 and tp is None:
+        tp = round(wv.pm_peak_period(hs, params.environment.gravity), 6)
+        if tp < MIN_PEAK_PERIOD:
+            # a fully developed sea this low (Hs < 0.4 mm) peaks at wavelengths of centimetres, where
+            # surface tension, not gravity, sets the waves: the linear gravity sea does not apply, and
+            # such ripples load a 0.34 m robot by nothing measurable: still water
+            hs = 0.0
     if hs is not None and hs > 0.0:
-        tp = values.get("sea_tp")
-        kw.update({"waves.kind": "spectrum", "waves.height": hs,
-                   "waves.period": tp if tp is not None else round(wv.pm_peak_period(hs, params.environment.gravity), 6),
+        kw.update({"waves.kind": "spectrum", "waves.height": hs, "waves.period": tp,
                    "waves.seed": int(values.get("sea_seed", params.waves.seed))})
     elif hs is not None:  # 0: still water
         kw.update({"waves.kind": "none", "waves.height": 0.0})

@@ -118,3 +118,19 @@ def test_draw_is_a_plain_function_of_the_generator():
                      ({"sea_seed": 1.5}, "sea_seed must be one integer"), ({"gust": 1.0}, "unknown randomisation factor")]:
         with pytest.raises(ValueError, match=msg):
             domain.check_factors(bad)
+
+
+def test_a_sea_too_low_for_gravity_waves_is_still_water():
+    from flyfish_mj import Params
+    from flyfish_mj.physics import waves as wv
+
+    g = Params().environment.gravity
+    # just above and below the height whose fully developed peak period is the shortest the model takes
+    low = domain.apply(Params(), {"sea_hs": 1.86e-5})  # Tp = 0.022 s: a ripple (GlideRandomized drew one)
+    assert low.waves.kind == "none" and low.waves.height == 0.0
+    hs = 2e-3
+    assert wv.pm_peak_period(hs, g) > domain.MIN_PEAK_PERIOD
+    sea = domain.apply(Params(), {"sea_hs": hs})
+    assert sea.waves.kind == "spectrum" and sea.waves.height == hs and sea.waves.period >= domain.MIN_PEAK_PERIOD
+    given = domain.apply(Params(), {"sea_hs": 1e-5, "sea_tp": 2.0})  # a swell of a given period stays
+    assert given.waves.kind == "spectrum" and given.waves.period == 2.0
