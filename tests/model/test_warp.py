@@ -196,3 +196,14 @@ def test_whole_scenarios_on_mujoco_warp_are_the_cpu_engines_within_the_studied_t
             continue
         assert got.metrics[k] == pytest.approx(v, rel=METRIC_TOLERANCE), k
     assert got.metrics["glide_distance_m"] != ref.metrics["glide_distance_m"]  # (float32 integration after all)
+
+
+@needs_warp
+def test_the_generated_kernels_compile_for_a_gpu():
+    # NVRTC (in warp-lang's wheel) compiles the CUDA code without a GPU: the generated fluid kernel
+    # and the hook are valid CUDA for an H100 (sm_90) as well as for the CPU (cached by Warp)
+    wp = warp_kernel.require()
+    if 90 not in wp.get_cuda_supported_archs():
+        pytest.skip("this warp-lang build has no NVRTC for sm_90")
+    out = wp.compile_aot_module(warp_kernel.generated("float32"), arch=90, use_ptx=True)
+    assert out and out[0].is_file() and ".entry" in out[0].read_text()
