@@ -44,6 +44,7 @@ from typing import Any, Callable, Sequence
 import mujoco
 import numpy as np
 
+from .. import registry
 from ..errors import ConfigError
 from ..params import Params, to_toml
 from ..physics import breakdown as bd
@@ -77,6 +78,34 @@ MODEL_CACHE = 32  # compiled designs kept per process
 _SLAM = bd.VECTOR_OFFSET["slam_force"]
 _WATER_VECTORS = tuple(bd.VECTOR_OFFSET[n] for n in ("buoyancy", "hydro_force", "added_mass_force", "slam_force"))
 _INTEGRATORS = {int(mujoco.mjtIntegrator.mjINT_RK4): 1, int(mujoco.mjtIntegrator.mjINT_EULER): 2}
+
+
+_STATE_SIG = int(mujoco.mjtState.mjSTATE_INTEGRATION)
+
+
+def mj_state(model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray]:
+    """Returns data's whole integration state (mjSTATE_INTEGRATION: time, qpos, qvel, act, ctrl,
+    applied forces, mocap, userdata, warm start, plugin and history) and its warning counters."""
+    vec = np.empty(mujoco.mj_stateSize(model, _STATE_SIG))
+    mujoco.mj_getState(model, data, vec, _STATE_SIG)
+    return {"state": vec, "warning_number": data.warning.number.copy(),
+            "warning_lastinfo": data.warning.lastinfo.copy()}
+
+
+def set_mj_state(model: mujoco.MjModel, data: mujoco.MjData, state: dict[str, np.ndarray]) -> None:
+    """Writes a state from mj_state into data (derived quantities need mj_forward)."""
+    mujoco.mj_setState(model, data, state["state"], _STATE_SIG)
+    data.warning.number[:] = state["warning_number"]
+    data.warning.lastinfo[:] = state["warning_lastinfo"]
+
+
+def task_class(kind: str):
+    """Returns the task class (sim.tasks.Task) of a scenario kind from the registry (the tasks
+    register when flyfish_mj is imported); raises ConfigError naming the known kinds."""
+    try:
+        return registry.info(kind).task
+    except KeyError:
+        raise ConfigError(f"unknown scenario kind {kind!r}; choose one of: {', '.join(registry.kinds())}") from None
 
 
 def libm(fn: Callable[[float], float], x: np.ndarray, where: np.ndarray | None = None) -> np.ndarray:
@@ -406,8 +435,6 @@ class Worlds:
 
     def __init__(self, params: Sequence[Params], task_cls=None, observers: Sequence[tuple] | None = None,
                  autopilot: bool = True, kernel: str | None = None):
-        from . import tasks
-
         if not params:
             raise ValueError("a batch needs at least one world")
         self.n = n = len(params)
@@ -415,7 +442,7 @@ class Worlds:
         if task_cls is None:
             if len(kinds) != 1:
                 raise ValueError(f"one task per batch: these worlds run {sorted(kinds)}")
-            task_cls = tasks.get(next(iter(kinds)))
+            task_cls = task_class(next(iter(kinds)))
         self.task_cls = task_cls
         self.params = [task_cls.resolve(p) for p in params]
         self.designs = [design(p) for p in self.params]
@@ -573,15 +600,11 @@ class Worlds:
         another process) and the MjData. Observers are not copied (they write one run's files)."""
         if any(o.observers for o in self._observers):
             raise TypeError("a batch with observers cannot be copied or pickled: they write one run's files")
-        from .simulation import mj_state
-
         st = {k: v for k, v in self.__dict__.items() if k not in self._LIVE}
         st["_mj"] = [mj_state(d.model, data) for d, data in zip(self.designs, self.data)]
         return st
 
     def __setstate__(self, st: dict[str, Any]) -> None:
-        from .simulation import set_mj_state
-
         mj = st.pop("_mj")
         self.__dict__.update(st)
         self.designs = [design(p) for p in self.params]
@@ -617,14 +640,10 @@ class Worlds:
 
     # -- phases and events ---------------------------------------------------------------------
     def code_of(self, name: str) -> int:
-        from .tasks import phase_code
-
-        return phase_code(name)
+        return registry.phase_code(name)
 
     def phase_name(self, i: int) -> str:
-        from .tasks import phase_name
-
-        return phase_name(int(self.phase[i]))
+        return registry.phase_name(int(self.phase[i]))
 
     def event(self, i: int, t: float, name: str, text: str) -> None:
         """Records an event of world i (time s, name, message)."""
@@ -1036,8 +1055,7 @@ class Worlds:
 
     def trajectory(self, i: int) -> dict[str, np.ndarray]:
         """Returns world i's sampled trajectory as numpy arrays (t, pos, quat, vel, alpha, wing, wet, phase)."""
-        from .tasks import phase_name
-
+        phase_name = registry.phase_name
         a = self._traj[i, :self._traj_n[i]]
         return {"t": a[:, 0].copy(), "pos": a[:, 1:4].copy(), "quat": a[:, 4:8].copy(), "vel": a[:, 8:11].copy(),
                 "alpha": a[:, 11].copy(), "wing": a[:, 12:14].copy(), "wet": a[:, 14].copy(),
@@ -1202,12 +1220,10 @@ def run_batch(params: Sequence[Params], observers: Sequence[tuple] | None = None
     """Returns the Result of every run of `params` (in order), run to its end on the batch
     engine: grouped by task, in sub-batches of at most `chunk` worlds, `threads` threads each
     running whole sub-batches. progress(index, result) is called (under a lock) as each run ends."""
-    from . import tasks
-
     n = len(params)
     if n == 0:
         return []
-    resolved = [tasks.get(p.scenario.kind).resolve(p) for p in params]
+    resolved = [task_class(p.scenario.kind).resolve(p) for p in params]
     obs = list(observers) if observers is not None else [()] * n
     python = any(p.sim.kernel == "python" for p in resolved) or not native.available()
     if python:

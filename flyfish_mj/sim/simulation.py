@@ -32,7 +32,7 @@ from ..physics import soft_actuator as sa
 from . import engine, native
 from .callback import FluidCallback
 from .engine import (ENTRY_PEAK_METRICS, ENTRY_REFINE_S, ENTRY_WINDOW_S, TRAJECTORY_PERIOD_S, Result,  # noqa: F401
-                     Worlds, prepare_spec, steps_per_tick)
+                     Worlds, mj_state, prepare_spec, set_mj_state, steps_per_tick)
 from .observers import Observer
 
 DIVERGENCE_EVERY = engine.DIVERGENCE_EVERY
@@ -44,7 +44,6 @@ COMMAND_LIMITS = {
     "pelvic_deg": (-30.0, 30.0, "deg"),
     "throttle": (0.0, 1.0, "-"),
 }
-_STATE_SIG = int(mujoco.mjtState.mjSTATE_INTEGRATION)
 
 
 def resolve(params: Params) -> Params:
@@ -368,22 +367,6 @@ class MetricsView:
             return bool(v)
         v = float(v)
         return None if math.isnan(v) else v
-
-
-def mj_state(model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray]:
-    """Returns data's whole integration state (mjSTATE_INTEGRATION: time, qpos, qvel, act, ctrl,
-    applied forces, mocap, userdata, warm start, plugin and history) and its warning counters."""
-    vec = np.empty(mujoco.mj_stateSize(model, _STATE_SIG))
-    mujoco.mj_getState(model, data, vec, _STATE_SIG)
-    return {"state": vec, "warning_number": data.warning.number.copy(),
-            "warning_lastinfo": data.warning.lastinfo.copy()}
-
-
-def set_mj_state(model: mujoco.MjModel, data: mujoco.MjData, state: dict[str, np.ndarray]) -> None:
-    """Writes a state from mj_state into data (derived quantities need mj_forward)."""
-    mujoco.mj_setState(model, data, state["state"], _STATE_SIG)
-    data.warning.number[:] = state["warning_number"]
-    data.warning.lastinfo[:] = state["warning_lastinfo"]
 
 
 def _pair(name: str, value, hi: float | None = None, single: bool = False) -> tuple[float, ...]:

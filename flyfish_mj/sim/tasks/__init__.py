@@ -18,7 +18,7 @@ its kind (scenario.kind), the scenario keys it reads, its phases (the MCAP phase
 metric keys. `register` puts a task class in the registry; the built-in tasks (glide, float,
 mission, escape) are the modules of this package, and installed packages add theirs through the
 entry-point group "flyfish_mj.tasks". Adding a scenario is one new module that defines and
-registers its task (tests/scenario/hover_task.py is one).
+registers its task (tests/scenario/drop_task.py is one).
 
 Arrays in, arrays out: a task reads the batch's arrays and writes its own and the actuators'
 (w.act), nothing else, so the same task runs on any engine that fills those arrays (the GPU

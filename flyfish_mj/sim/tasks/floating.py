@@ -18,7 +18,7 @@ from ...physics import layout as L
 from ...physics.buoyancy import float_equilibrium
 from ..controllers import pitch_of
 from ..model import lowest_point_z, robot_mass
-from ..scenarios import quat_pitch, surface_at
+from ..start import quat_pitch, surface_at
 from . import METRIC_KEYS, Task, register
 
 FLOAT_INERT = ("discharge_angle", "speed", "wing_angle", "fold_at_apex", "fold_time", "wave_phase",

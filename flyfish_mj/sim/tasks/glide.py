@@ -18,7 +18,7 @@ import numpy as np
 
 from ..engine import ENTRY_WINDOW_S
 from ..model import lowest_point
-from ..scenarios import quat_pitch, set_wings, surface_at, wave_phase_point
+from ..start import quat_pitch, set_wings, surface_at, wave_phase_point
 from ...physics import layout as L
 from . import ENTRY_PEAK_KEYS, METRIC_KEYS, Task, register
 from .flight import FlightMetrics

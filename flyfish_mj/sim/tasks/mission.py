@@ -24,7 +24,7 @@ from ...physics import waves as wv
 from ..engine import libm
 from ..controllers import CLIMB_PITCH_TIME, EXIT_SEARCH_STEP, EXIT_WAIT_PERIODS, PELVIC_LIMIT, PITCH_KD, PITCH_KP, \
     PITCH_SCHEDULE_MAX, PITCH_V_REF, SETTLED_ACCEL
-from ..scenarios import neutral_ballast_ml
+from ..start import neutral_ballast_ml
 from ...physics import geometry as geo
 from . import ENTRY_PEAK_KEYS, METRIC_KEYS, Task, register
 from .flight import FLIGHT_PHASES, FlightMetrics, LaterHops
