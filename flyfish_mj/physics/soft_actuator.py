@@ -217,6 +217,9 @@ def branch_pressure_kpa(params: SoftActuatorParams, volume_ml: float, branch: st
 
 NEWTON_STEPS = 12  # Newton steps on the curve at most (it converges in 4-6 from the linear guess)
 ULP_WALK = 64  # floats walked at most from Newton's root to the bracket; beyond it: bisection
+# the replay of the 60 halvings decides by position where the midpoint is farther than this from
+# the root (a fraction of V_full: ~900 floats at 1 mL, where the curve's rounding is a few floats)
+REPLAY_MARGIN = 1e-13
 
 
 def volume_for_angle(
@@ -226,13 +229,15 @@ def volume_for_angle(
 
     For schedules: wing angle command (deg) -> syringe target (mL). Clipped to 0..V_full.
     The inverse of the branch's pressure curve P(V) (monotone increasing), exact to the curve:
-    Newton's method on P(V) = angle / deg_per_kpa from the linear chamber's volume, then the two
-    adjacent floats lo < hi with P(lo) < target <= P(hi), found by stepping float by float from
-    Newton's root, and their midpoint: ~8 evaluations of the curve instead of the 60 of bisecting
-    [0, V_full] (_bisect, the former inverse). The two agree to the float but where bisection
-    stops short of the last float (below ~0.4 % of V_full: 60 halvings of V_full are coarser than
-    a float there) or the curve's rounding is not monotone within a few floats of the root: a
-    float or two apart (tests/unit/test_soft_actuator.py).
+    Newton's method on P(V) = angle / deg_per_kpa from the linear chamber's volume finds the
+    root (the smallest float with P >= target, stepping float by float from Newton's last iterate),
+    then the 60 halvings of [0, V_full] that bisection (_bisect, the former inverse) takes are
+    replayed: a midpoint farther than REPLAY_MARGIN x V_full from the root is on its side by
+    position, one nearer is compared on the curve as bisection compares it, and the halvings stop
+    when the bracket is two adjacent floats (the rest change nothing). So the volume is
+    bisection's own float — also where bisection stops short of the last float (below ~0.4 % of
+    V_full) or the curve's rounding is not monotone near the root — with ~15 evaluations of the
+    curve instead of 60 (tests/unit/test_soft_actuator.py: the same float in every draw).
     """
     if branch not in ("expansion", "contraction"):
         raise ConfigError(f"unknown actuator branch {branch!r}; valid: expansion, contraction")
@@ -277,12 +282,23 @@ def volume_for_angle(
         return _bisect(params, p_target, branch)
     for _ in range(ULP_WALK):
         lo = nextafter(hi, -math.inf)
-        if lo <= 0.0:
-            return 0.5 * hi
-        if curve(lo) < p_target:
-            return 0.5 * (lo + hi)
+        if lo <= 0.0 or curve(lo) < p_target:
+            break
         hi = lo
-    return _bisect(params, p_target, branch)
+    else:
+        return _bisect(params, p_target, branch)
+    root, margin = hi, REPLAY_MARGIN * full
+    lo, hi = 0.0, full
+    for _ in range(60):  # _bisect's halvings, the far comparisons decided by position
+        mid = 0.5 * (lo + hi)
+        if mid == lo or mid == hi:  # adjacent floats: bisection's remaining halvings change nothing
+            break
+        d = mid - root
+        if d < -margin or (d <= margin and branch_pressure_kpa(params, mid, branch) < p_target):
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
 
 
 def _bisect(params: SoftActuatorParams, p_target: float, branch: str) -> float:
