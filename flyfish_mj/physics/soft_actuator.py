@@ -302,8 +302,8 @@ def volume_for_angle(
 
 
 def _bisect(params: SoftActuatorParams, p_target: float, branch: str) -> float:
-    """Returns the volume of p_target (kPa) on the branch by bisection of [0, V_full] (60
-    halvings, to the last float): the reference volume_for_angle's fast inverse equals."""
+    """Returns the volume of p_target (kPa) on the expansion or contraction curve by bisection of
+    [0, V_full] (60 halvings, to the last float): the reference volume_for_angle's fast inverse equals."""
     lo, hi = 0.0, params.full_volume_ml
     for _ in range(60):
         mid = 0.5 * (lo + hi)

@@ -33,6 +33,7 @@ from . import engine, native
 from .callback import FluidCallback
 from .engine import (ENTRY_PEAK_METRICS, ENTRY_REFINE_S, ENTRY_WINDOW_S, TRAJECTORY_PERIOD_S, Result,  # noqa: F401
                      Worlds, mj_state, prepare_spec, set_mj_state, steps_per_tick)
+from .observation import port_depth
 from .observers import Observer
 
 DIVERGENCE_EVERY = engine.DIVERGENCE_EVERY
@@ -309,7 +310,7 @@ class Simulation:
             s = m.sensor(name)
             return sd[s.adr[0]:s.adr[0] + s.dim[0]].copy()
 
-        depth = -float(sensor("pressure_port")[2])
+        depth = port_depth(float(sensor("pressure_port")[2]))  # every key: sim/observation.py
         obs: dict[str, Any] = {
             "t": self.t,
             "accelerometer": sensor("imu_accel"),

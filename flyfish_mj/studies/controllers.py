@@ -246,9 +246,10 @@ def env_key(task: str, params: Params, angle: float, initial_wing: float = 90.0)
 
 
 def optimise(env, x0, iterations: int, popsize: int = POPSIZE, seed: int = SEED, pool=None,
-             key: tuple | None = None, threads: int = 1) -> dict[str, Any]:
+             key: tuple | None = None, threads: int = 1, on_generation=None) -> dict[str, Any]:
     """Maximises the episode return over the policy's parameters with CMA-ES; returns the best
-    parameters, their return, the episodes run and the best return per iteration. pool (a
+    parameters, their return, the episodes run and the best return per iteration (on_generation(1),
+    if given, after each generation). pool (a
     concurrent.futures executor) runs each generation's episodes in parallel on workers that
     build env from key (env_key of the same make_env call): the same returns as here (an episode
     depends only on its env's configuration and the parameters)."""
@@ -274,6 +275,8 @@ def optimise(env, x0, iterations: int, popsize: int = POPSIZE, seed: int = SEED,
         if f[i] < best_f:
             best_x, best_f = np.asarray(X[i], float), f[i]
         history.append(-best_f)
+        if on_generation is not None:
+            on_generation(1)
     return {"x": best_x, "return": -best_f, "episodes": n, "history": history}
 
 
@@ -281,17 +284,25 @@ def optimise(env, x0, iterations: int, popsize: int = POPSIZE, seed: int = SEED,
 def run_study(params: Params | None = None, glide_iterations: int = GLIDE_ITERATIONS,
               escape_iterations: int = ESCAPE_ITERATIONS, sweep_angles=SWEEP_ANGLES,
               sweep_openings=SWEEP_OPENINGS, escape_angles=ESCAPE_ANGLES, popsize: int = POPSIZE,
-              workers: int = 1) -> dict[str, Any]:
+              workers: int = 1, progress=None) -> dict[str, Any]:
     """Runs the open-loop sweep, the Glide and Escape optimisations; returns every number and the
     trajectories for the figures. Each CMA-ES generation, the open-loop grid and the per-angle
     check run as batches of episodes on the batch engine, split over min(workers, 2) threads (the
-    same numbers as one: each episode is the lone env's)."""
+    same numbers as one: each episode is the lone env's). progress(n), if given, is told of each step
+    done: an exit angle of the sweep, a CMA-ES generation (study_steps() in all, fewer where CMA-ES
+    stops early)."""
     return _study(params, glide_iterations, escape_iterations, sweep_angles, sweep_openings, escape_angles,
-                  popsize, max(1, min(2, int(workers))))
+                  popsize, max(1, min(2, int(workers))), progress or (lambda n: None))
+
+
+def study_steps(glide_iterations: int = GLIDE_ITERATIONS, escape_iterations: int = ESCAPE_ITERATIONS,
+                sweep_angles=SWEEP_ANGLES, escape_angles=ESCAPE_ANGLES) -> int:
+    """Returns the number of steps run_study reports to its progress callback at most."""
+    return len(sweep_angles) + glide_iterations + len(escape_angles) * escape_iterations
 
 
 def _study(params, glide_iterations, escape_iterations, sweep_angles, sweep_openings, escape_angles, popsize,
-           threads) -> dict[str, Any]:
+           threads, progress) -> dict[str, Any]:
     from ..sim.simulate import simulate
 
     params = params or Params()
@@ -305,6 +316,8 @@ def _study(params, glide_iterations, escape_iterations, sweep_angles, sweep_open
     acts = [(lambda obs, k=float(sweep_openings[j]): (k, 0.0)) for _, j in pairs]
     for (i, j), o in zip(pairs, batch_rollouts("Glide", params, starts, acts, threads)):  # every flight: batches
         grid[i, j] = o["return"]
+    for _ in sweep_angles:  # (the grid is one batch: its exit angles are done together)
+        progress(1)
     i, j = np.unravel_index(int(np.nanargmax(grid)), grid.shape)
     best_angle, best_opening = float(sweep_angles[i]), float(sweep_openings[j])
     sim_check = simulate(params.replace(**{"scenario.discharge_angle": best_angle, "scenario.speed": EXIT_SPEED,
@@ -317,7 +330,7 @@ def _study(params, glide_iterations, escape_iterations, sweep_angles, sweep_open
     # Glide: optimised at the best open-loop exit
     env = make_env("Glide", params, best_angle, initial_wing=best_opening)
     opt = optimise(env, open_policy(best_opening), glide_iterations, popsize,
-                   key=env_key("Glide", params, best_angle, best_opening), threads=threads)
+                   key=env_key("Glide", params, best_angle, best_opening), threads=threads, on_generation=progress)
     best = policy_rollout(env, opt["x"], record=True)
     base = constant_rollout(env, best_opening, record=True)
     env.close()
@@ -341,7 +354,7 @@ def _study(params, glide_iterations, escape_iterations, sweep_angles, sweep_open
         fold = constant_rollout(env, 0.0, record=True)
         opn = constant_rollout(env, 90.0, record=True)
         opt = optimise(env, open_policy(0.0), escape_iterations, popsize, key=env_key("Escape", params, a),
-                       threads=threads)
+                       threads=threads, on_generation=progress)
         best = policy_rollout(env, opt["x"], record=True)
         env.close()
         inf = best["info"]
@@ -371,9 +384,9 @@ def figures(study: dict[str, Any], out_dir: Path) -> list[Path]:
     for tr, label, c in ((g["open_loop_trajectory"], f"best open loop ({g['initial_wing_deg']:.0f}° wings, "
                           f"fins level): {g['open_loop_best_m']:.2f} m", "gray"),
                          (g["trajectory"], f"CMA-ES policy: {g['distance_m']:.2f} m", "C0")):
-        ax.plot(tr["x"], tr["z"], color=c, label=label)
-    ax.axhline(g["trajectory"]["z"][0], color="k", lw=0.6, ls=":")
-    ax.set(xlabel="x (m)", ylabel="CG height (m)",
+        ax.plot(tr["x"], tr["z"] - tr["z"][0], color=c, label=label)  # above the exit, as the tables
+    ax.axhline(0.0, color="k", lw=0.6, ls=":", label="exit height: the glide ends back at it")
+    ax.set(xlabel="x (m)", ylabel="CG height above the exit (m)",
            title=f"Glide — exit {g['exit_angle_deg']:g}° at {study['exit_speed_mps']:g} m/s")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
@@ -400,26 +413,28 @@ def figures(study: dict[str, Any], out_dir: Path) -> list[Path]:
     fig, axes = plt.subplots(2, len(esc), figsize=(5.2 * len(esc), 7), squeeze=False)
     for k, e in enumerate(esc):
         ax = axes[0][k]
-        for tr, label, c in ((e["open_trajectory"], f"stay open: {e['stay_open_m']:.2f} m", "gray"),
-                             (e["fold_trajectory"], f"fold at apex: {e['fold_at_apex_m']:.2f} m", "C1"),
-                             (e["trajectory"], f"CMA-ES policy: {e['post_apex_m']:.2f} m", "C0")):
-            ax.plot(tr["x"] - tr["x"][0], tr["z"], color=c, label=label)
         tr = e["trajectory"]
-        h, z0 = e["apex_height_m"], tr["z"][0] - e["apex_height_m"]
+        h, z0 = e["apex_height_m"], tr["z"][0] - e["apex_height_m"]  # the exit's height: the flight ends there
+        for run, label, c in ((e["open_trajectory"], f"stay open: {e['stay_open_m']:.2f} m", "gray"),
+                              (e["fold_trajectory"], f"fold at apex: {e['fold_at_apex_m']:.2f} m", "C1"),
+                              (tr, f"CMA-ES policy: {e['post_apex_m']:.2f} m", "C0")):
+            ax.plot(run["x"] - run["x"][0], run["z"] - z0, color=c, label=label)
         s = np.linspace(0.0, 1.0, 30)
-        ax.plot(e["ballistic_m"] * s, z0 + h * (1 - s ** 2), "k:", label=f"ballistic bound: {e['ballistic_m']:.2f} m")
-        ax.set(xlabel="x from the apex (m)", ylabel="CG height (m)",
+        ax.plot(e["ballistic_m"] * s, h * (1 - s ** 2), "k--", lw=0.9,
+                label=f"ballistic bound (no air): {e['ballistic_m']:.2f} m")
+        ax.axhline(0.0, color="k", lw=0.6, ls=":", label="exit height: the flight ends back at it")
+        ax.set(xlabel="x from the apex (m)", ylabel="CG height above the exit (m)",
                title=f"Escape — apex of the {e['exit_angle_deg']:g}° glide")
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
         ax = axes[1][k]
         t = tr["t"] - tr["t"][0]
+        ft = e["fold_trajectory"]  # beneath, wide and pale: where the policy folds as fast, its line stays seen
+        ax.plot(ft["t"] - ft["t"][0], ft["wing"], "C1", lw=4, alpha=0.35, label="wing, fold at apex (reference)")
         ax.plot(t, tr["wing_cmd"], "C0--", label="wing commanded")
         ax.plot(t, tr["wing"], "C0", label="wing (hinge)")
         ax.plot(t, tr["pelvic_cmd"], "C3--", label="pelvic commanded")
         ax.plot(t, tr["pelvic"], "C3", label="pelvic fin")
-        ft = e["fold_trajectory"]
-        ax.plot(ft["t"] - ft["t"][0], ft["wing"], "C1", lw=0.8, label="wing, fold at apex")
         ax.set(xlabel="t from the apex (s)", ylabel="deg", title="Escape — commands and actuators")
         ax.legend(fontsize=7, ncol=2)
         ax.grid(alpha=0.3)
@@ -477,7 +492,7 @@ def report_section(rep, study: dict[str, Any], figs: list[Path]) -> dict[str, An
     return summary
 
 
-def reproduce_section(rep, params: Params, out_dir: Path, workers: int = 1) -> dict[str, Any]:
+def reproduce_section(rep, params: Params, out_dir: Path, workers: int = 1, progress=None) -> dict[str, Any]:
     """Runs the study, writes its figures, adds its tables; returns its numbers (results.json)."""
-    study = run_study(params, workers=workers)
+    study = run_study(params, workers=workers, progress=progress)
     return report_section(rep, study, figures(study, out_dir))

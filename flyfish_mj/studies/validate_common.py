@@ -11,7 +11,7 @@ import numpy as np
 def _check(name: str, errors, tolerance: float, note: str = "", graded: bool = True,
            headline: bool | None = None) -> dict[str, Any]:
     """Returns a check: its largest |error|, tolerance, pass. graded: counts for the case's verdict;
-    headline: one of the issue's bounds (default: graded), eligible as the case's headline error."""
+    headline: one of the case's stated bounds (default: graded), eligible as the case's headline error."""
     e = float(np.max(np.abs(np.asarray(errors, float)))) if len(errors) else 0.0
     return {"check": name, "max_rel_error": e, "tolerance": tolerance, "pass": bool(e <= tolerance),
             "note": note, "graded": graded, "headline": graded if headline is None else headline}
@@ -20,7 +20,7 @@ def _check(name: str, errors, tolerance: float, note: str = "", graded: bool = T
 def _finish(case: dict[str, Any]) -> dict[str, Any]:
     """Sets the case's verdict and headline: pass = every graded check passes; the headline error and
     tolerance are those of the binding check, the failing graded check with the largest error /
-    tolerance, or where all pass the headline check (the issue's bounds) with the largest ratio."""
+    tolerance, or where all pass the headline check (the cases' stated bounds) with the largest ratio."""
     graded = [c for c in case["checks"] if c["graded"]]
     failed = [c for c in graded if not c["pass"]]
     pool = failed or [c for c in graded if c["headline"]] or graded

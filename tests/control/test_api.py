@@ -135,8 +135,11 @@ def test_controller_study_runs(tmp_path):
     from flyfish_mj.studies import controllers as c
     from flyfish_mj.studies.reproduce import Report
 
+    steps = []
     study = c.run_study(glide_iterations=1, escape_iterations=1, sweep_angles=(30.0, 35.0),
-                        sweep_openings=(60.0, 90.0), escape_angles=(15.0,), popsize=3)
+                        sweep_openings=(60.0, 90.0), escape_angles=(15.0,), popsize=3, progress=steps.append)
+    # reproduce's progress bar: one step per exit angle swept and per CMA-ES generation
+    assert sum(steps) == c.study_steps(1, 1, (30.0, 35.0), (15.0,)) == 4
     ol = study["open_loop"]
     assert (ol["best_angle_deg"], ol["best_opening_deg"]) == (35.0, 90.0)
     assert ol["best_distance_m"] == pytest.approx(ol["simulate_distance_m"], abs=1e-9)
@@ -178,3 +181,28 @@ def test_the_controller_studys_batched_episodes_are_its_lone_episodes():
     key = c.env_key("Glide", Params(), 35.0, 90.0)
     assert c.batch_returns(key, X[:2]) == [g["return"] for g in c.batch_rollouts(
         "Glide", Params(), [{"exit_angle_deg": 35.0, "initial_wing_deg": 90.0}] * 2, c._policies(c._layout(), X[:2]))]
+
+
+def test_observation_keys_are_the_documented_ones_and_depth_is_zero_in_the_air():
+    from pathlib import Path
+
+    import numpy as np
+
+    from flyfish_mj.sim import observation as ob
+
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    assert ob.markdown_table() in readme  # the README's table is the module's
+    sensors = [k for k, *_ in ob.SENSOR_KEYS]
+    with Simulation(Params()) as sim:
+        obs = sim.reset()
+        assert list(obs) == sensors + [k for k, *_ in ob.STATE_KEYS]
+        assert list(sim.observation(full=False)) == sensors
+        for key, _, shape, _ in ob.SENSOR_KEYS + ob.STATE_KEYS:
+            assert (np.shape(obs[key]) == () if shape == "float" else str(np.shape(obs[key])) == shape), key
+        high = obs
+        while not sim.done and sim.metrics.glide_end_t is None:
+            obs = sim.step()
+            if obs["cg"][2] > high["cg"][2]:
+                high = obs
+    assert high["cg"][2] > 2.0 and high["depth_m"] == 0.0  # the apex of the 35° glide: in the air
+    assert high["pressure_pa"] == 101325.0
