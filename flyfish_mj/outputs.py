@@ -11,6 +11,35 @@ from typing import Iterator
 from .errors import ConfigError
 
 
+def cache_root() -> Path:
+    """Returns the folder the compiled and generated kernels are cached under: $FLYFISH_MJ_CACHE, else
+    $XDG_CACHE_HOME/flyfish_mj, else ~/.cache/flyfish_mj."""
+    return Path(os.environ.get("FLYFISH_MJ_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "flyfish_mj"))
+
+
+def write_if_changed(path: Path, text: str) -> None:
+    """Writes text to path atomically (a temporary file renamed onto it), leaving the file alone
+    where it already holds text (generated sources: their mtime decides what compilers rebuild)."""
+    if path.is_file() and path.read_text() == text:
+        return
+    tmp = path.with_suffix(f".tmp{os.getpid()}")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def folder_writable(folder: Path) -> bool:
+    """Returns True if folder exists or can be made, and a file can be created in it."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / f".probe-{os.getpid()}"
+        probe.write_text("")
+        probe.unlink()
+        return True
+    except OSError:
+        return False
+
+
 def file_mode() -> int:
     """Returns the mode a plain new file gets under this process's umask (mkstemp's are 0600)."""
     try:  # Linux: read it without changing it (os.umask's set-and-restore races other threads)
