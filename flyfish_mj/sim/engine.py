@@ -78,6 +78,23 @@ MODEL_CACHE = 32  # compiled designs kept per process
 _SLAM = bd.VECTOR_OFFSET["slam_force"]
 _WATER_VECTORS = tuple(bd.VECTOR_OFFSET[n] for n in ("buoyancy", "hydro_force", "added_mass_force", "slam_force"))
 _INTEGRATORS = {int(mujoco.mjtIntegrator.mjINT_RK4): 1, int(mujoco.mjtIntegrator.mjINT_EULER): 2}
+QUIET_MAX_TICKS = 1000  # ticks per call of the compiled quiet ticks at most (signals are seen between calls)
+# the tasks' per-tick work the compiled quiet ticks know (Task.quiet): sim/quiet.py's codes
+QUIET_CODES = {"none": 0, "glide": 1, "escape": 2}
+_QUIET_METHODS = ("before_tick", "ends", "after_tick")
+
+
+def quiet_code(task_cls) -> int:
+    """Returns the quiet ticks' code of a task class (QUIET_CODES), or -1 where they do not know
+    its per-tick work: no Task.quiet, or a subclass that changes a method of the class that
+    declared it (a new task's ticks all run in numpy)."""
+    name = getattr(task_cls, "quiet", None)
+    if name not in QUIET_CODES:
+        return -1
+    owner = next(c for c in task_cls.__mro__ if "quiet" in c.__dict__)
+    if any(getattr(task_cls, k) is not getattr(owner, k) for k in _QUIET_METHODS):
+        return -1
+    return QUIET_CODES[name]
 
 
 _STATE_SIG = int(mujoco.mjtState.mjSTATE_INTEGRATION)
@@ -544,6 +561,15 @@ class Worlds:
         self.task = task_cls(self)
         for i in range(n):
             self.task.configure(self, i)
+        # the quiet ticks (sim/quiet.py): what they hand back, and the task's per-tick work they know
+        self.compiled_ticks = True  # False: every tick in this module's numpy (the reference the tests compare)
+        self.quiet_code = quiet_code(task_cls)
+        self._reentry_code = self.code_of("re-entry")
+        self.q_live, self.q_rare = np.zeros(n, bool), np.zeros(n, bool)
+        self.q_nstep, self.q_refine, self.q_wet0 = np.zeros(n, np.int64), np.zeros(n, bool), np.zeros(n, bool)
+        b, z = np.zeros(n, bool), np.zeros(n)
+        self._q_dummy_g = (b, z, z)
+        self._q_dummy_m = (b, z, np.zeros((n, 3)), np.zeros((n, 3)), z, z, z, z, z, z, b, z, b)
 
     def _configure(self, i: int) -> None:
         """Sets world i's per-world values from its params and design (and a new MjData)."""
@@ -760,6 +786,12 @@ class Worlds:
         """Advances worlds sel (bool mask of active worlds) by one control tick."""
         if not sel.any():
             return
+        nstep, refine, wet = self._physics(sel)
+        self._post(sel, nstep, refine, wet)
+
+    def _physics(self, sel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The first part of a tick of worlds sel: the actuators, the step choice, the physics
+        steps; returns (steps taken per world, the entry's refined steps, near the water) for _post."""
         self.act.apply(sel, self.ctrl, self.period, self.ix)
         wet = self.wet_soon
         # an entry (from the tick before first contact to the end of its window): its peaks are read
@@ -782,6 +814,11 @@ class Worlds:
                                   self.xpos, self.xmat, self.out, self.sens, self.warn, self.energy)
         else:
             self._python_tick(ids, wet, nstep)
+        return nstep, refine, wet
+
+    def _post(self, sel: np.ndarray, nstep: np.ndarray, refine: np.ndarray, wet: np.ndarray) -> None:
+        """The rest of a tick of worlds sel after its physics: the step counts, MuJoCo's resets,
+        what every run follows and the task's metrics (_read), the divergence check, observers."""
         self.steps[sel] += nstep[sel]
         near = sel & wet & ~refine
         self.water_steps[near] += nstep[near]
@@ -811,6 +848,46 @@ class Worlds:
         if self.progress is not None:
             for i in np.flatnonzero(good & (self.ticks % 50 == 0)):
                 self.progress(float(self.data[i].time))
+
+    # -- quiet ticks, compiled (sim/quiet.py) ----------------------------------------------------
+    def quiet_ready(self) -> bool:
+        """Returns True when run_to_end may hand this batch's quiet ticks to sim/quiet.py: the
+        compiled stepper, the task's own schedule, a task whose per-tick work it knows, no
+        observers (they see every tick) and no external integrator."""
+        return (self.compiled_ticks and self.quiet_code >= 0 and self.kernel == "native" and self.autopilot
+                and self.integrate is None and not self.has_observers.any())
+
+    def quiet(self, stage: int, max_ticks: int = QUIET_MAX_TICKS) -> int:
+        """Runs quiet ticks in sim/quiet.py until a world needs this engine's Python; returns why
+        it stopped (0: the tick budget; 1: before a tick, the worlds self.q_rare need their
+        schedule, self.q_live are live; 2: after a tick, the worlds self.q_rare need _post)."""
+        ix, a, task = self.ix, self.act, self.task
+        met = getattr(task, "met", None)
+        if self.quiet_code >= 1:
+            g = (task.fold_at_apex, task.fold_time, task.end_after)
+            pv = met.prev
+            m = (pv.has, pv.t, pv.cg, pv.vel, pv.clear, pv.hull, met.z0, met.apex, met.glide_end_t, met.touchdown_t,
+                 met.cleared, met.max_aoa, met.rising)
+        else:
+            g, m = self._q_dummy_g, self._q_dummy_m
+        why, _ = native.stepper().quiet(
+            self.quiet_code, max_ticks, stage, self.progress is not None, self.integ, ix.propeller_act, self.nq,
+            self.nv, self.nu, self.ns, ix.root_body, ix.root_dof, ix.root_qpos, ix.wing_qpos[0], ix.wing_qpos[1],
+            ix.wing_act[0], ix.wing_act[1], ix.pelvic_act[0], ix.pelvic_act[1], self._reentry_code, _BADQPOS,
+            _BADQVEL, _BADQACC, ENTRY_REFINE_S, ENTRY_WINDOW_S, AIR_MARGIN_M, DIVERGENCE_EVERY,
+            self.q_live, self.q_rare, self.q_nstep, self.q_refine, self.q_wet0,
+            self.mp_water, self.mp_air, self.mp_entry, self.dp, self.n_water, self.n_air, self.n_entry,
+            self.ctrl, self.fresh, self.seen_t, self.seen_dt, self.seen_q, self.seen_v, self.seen_u, self.watch,
+            self.peaks, self.t, self.qpos, self.qvel, self.acc, self.com, self.linvel, self.xpos, self.xmat, self.out,
+            self.sens, self.warn, self.energy,
+            self.active, self.started, self.finished, self.ok, self.t_end, self.period, self.ticks, self.steps,
+            self.water_steps, self.entry_steps, self.resets, self.every, self.e_lim, self.power, _DIVERGENCE_COLUMNS,
+            self.t_prev, self.speed, self.accel, self.wet, self.wings_dry, self.apex_now, self.wet_soon, self.phase,
+            self.waves, self.wave_rate, self.wave_slope, self.hw_armed, self.hw_has_prev, self.hw_prev, self.hw_t0,
+            self.hw_closing, self._traj, self._traj_phase, self._traj_n,
+            a.full, a.rate, a.inv_full, a.band, a.slope, a.stiff, a.scale, a.rad_per_kpa, a.max_rad, a.volume,
+            a.friction, a.pressure, a.moving, a.target, a.folded, a.pelvic, a.pelvic_lr, a.split, a.throttle, *g, *m)
+        return int(why)
 
     def _python_tick(self, ids: np.ndarray, wet: np.ndarray, nstep: np.ndarray) -> None:
         """The native tick's steps in Python (the Python reference kernel, or no numba): the same
@@ -1192,10 +1269,23 @@ def run_to_end(w: Worlds, progress: Callable[[int], None] | None = None) -> list
         FluidCallback.hold_native()
     try:
         w.start()
+        quiet = w.quiet_ready()
+        stage = 0
         while True:
-            live = w.active & (w.t < w.t_end)
-            live &= w.ok
-            ended = w.before(live)
+            if quiet:  # the quiet ticks compiled, this loop's Python only where a world needs it
+                why = w.quiet(stage)
+                stage = 0
+                if why == 0:
+                    continue
+                if why == 2:
+                    w._post(w.q_rare.copy(), w.q_nstep, w.q_refine, w.q_wet0.copy())
+                    continue
+                live = w.q_live.copy()
+                ended = w.before(live & w.q_rare)
+            else:
+                live = w.active & (w.t < w.t_end)
+                live &= w.ok
+                ended = w.before(live)
             for i in np.flatnonzero((w.started & ~w.finished) & (~live | ended)):
                 w.finish(int(i))
                 if progress is not None:
@@ -1203,6 +1293,10 @@ def run_to_end(w: Worlds, progress: Callable[[int], None] | None = None) -> list
             live &= ~ended
             if not live.any():
                 break
+            if quiet:
+                w.q_live[:] = live
+                stage = 1
+                continue
             w.tick(live)
         return list(w.results)
     except BaseException:

@@ -538,14 +538,18 @@ def bare_steps(worlds, mp, dp, nstep):
 
 
 def _stepper_source(pkg: str) -> str:
+    """Returns the stepper module's source: the tick template, then sim/quiet.py's quiet ticks
+    (which call the tick; compiled with it, so a change to either recompiles both)."""
     import ctypes
 
     ws = mjabi.struct("mjWarningStat")
+    quiet = (Path(__file__).parent / "quiet.py").read_text()
     return (_STEPPER_TEMPLATE.replace("@PKG@", pkg).replace("@PREFIX@", STEP_PREFIX)
             .replace("@STAGE_VEL@", str(int(mujoco.mjtStage.mjSTAGE_VEL)))
             .replace("@N_WARNING@", str(int(mujoco.mjtWarning.mjNWARNING)))
             .replace("@WARNING_INTS@", str(ctypes.sizeof(ws) // ctypes.sizeof(ctypes.c_int)))
-            .replace("@WARNING_NUMBER@", str(ws.number.offset // ctypes.sizeof(ctypes.c_int))))
+            .replace("@WARNING_NUMBER@", str(ws.number.offset // ctypes.sizeof(ctypes.c_int)))
+            + "\n\n# ---- flyfish_mj/sim/quiet.py (the quiet ticks), compiled with the tick above\n" + quiet)
 
 
 def _kernel_modules() -> list[str]:

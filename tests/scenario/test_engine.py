@@ -137,3 +137,35 @@ def test_a_scenario_added_as_one_module(capsys):
 
     assert main(["simulate", "--scenario", "drop", "--duration", "2", "--json"]) == 0
     assert '"fall_time_s"' in capsys.readouterr().out
+
+
+def _run(params, compiled):
+    w = engine.Worlds(params)
+    w.compiled_ticks = compiled
+    return engine.run_to_end(w)
+
+
+@pytest.mark.parametrize("kind", sorted(CASES))
+def test_the_compiled_quiet_ticks_equal_the_numpy_ticks(kind):
+    # sim/quiet.py runs the ticks where no world has an event in native code; the engine's numpy
+    # code runs every tick when compiled_ticks is off: the same runs, bit for bit, alone and batched
+    params = [_params(kind, ov) for ov in CASES[kind]]
+    w = engine.Worlds(params[:1])
+    assert w.quiet_ready() == (kind != "mission")  # (the mission's ticks are all numpy's)
+    for p in params:
+        a, b = _run([p], True)[0], _run([p], False)[0]
+        _same(a, b)
+        assert (a.water_steps, a.entry_steps) == (b.water_steps, b.entry_steps)
+    for a, b in zip(_run(params, True), _run(params, False)):
+        _same(a, b)
+
+
+def test_a_task_that_changes_a_quiet_method_runs_its_ticks_in_numpy():
+    from flyfish_mj.sim.tasks.glide import Glide
+
+    class Late(Glide):
+        def before_tick(self, w, sel):
+            super().before_tick(w, sel)
+
+    assert engine.quiet_code(Glide) == engine.QUIET_CODES["glide"] and engine.quiet_code(Late) == -1
+    assert engine.quiet_code(registry.info("escape").task) == engine.QUIET_CODES["escape"]

@@ -55,6 +55,9 @@ class Task:
     metric_keys: ClassVar[tuple[str, ...]] = METRIC_KEYS
     reentry_phase: ClassVar[bool] = False  # the entry watch enters the "re-entry" phase (every hop's contact)
     entry_peak_metrics: ClassVar[bool] = False  # the first entry's peaks join the metrics (ENTRY_PEAK_KEYS)
+    # the per-tick work the engine's compiled quiet ticks (sim/quiet.py) know for this class ("none",
+    # "glide", "escape": sim.engine.QUIET_CODES); None: every tick of the task in numpy (a new task)
+    quiet: ClassVar[str | None] = None
 
     def __init__(self, w):
         self.n = w.n

@@ -33,6 +33,7 @@ class Escape(Glide):
                          "flyfish_mj/Escape-v0)" for k in ("fold_at_apex", "fold_time")}}
     metric_keys = METRIC_KEYS + ("ballistic_distance_m",)
     entry_peak_metrics = False
+    quiet = "escape"
 
     def __init__(self, w):
         super().__init__(w)

@@ -54,6 +54,7 @@ class Float(Task):
     ignores_why = {k: "scenario.kind is 'float' (at rest, wings folded, motor off)" for k in FLOAT_INERT}
     phases = ("water",)
     metric_keys = METRIC_KEYS + ("buoyancy_n", "weight_n", "draft_m", "pitch_deg")
+    quiet = "none"
 
     def initialize(self, w, i: int) -> None:
         model, data = w.designs[i].model, w.data[i]

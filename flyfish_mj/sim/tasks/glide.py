@@ -59,6 +59,7 @@ class Glide(Task):
     phases = ("glide", "descent", "folded", "landing", "re-entry", "under water", "apex", "glide_end", "fold", "exit")
     metric_keys = METRIC_KEYS + ENTRY_PEAK_KEYS
     entry_peak_metrics = True
+    quiet = "glide"
 
     def __init__(self, w):
         super().__init__(w)
