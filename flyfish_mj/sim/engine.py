@@ -80,7 +80,7 @@ _WATER_VECTORS = tuple(bd.VECTOR_OFFSET[n] for n in ("buoyancy", "hydro_force", 
 _INTEGRATORS = {int(mujoco.mjtIntegrator.mjINT_RK4): 1, int(mujoco.mjtIntegrator.mjINT_EULER): 2}
 QUIET_MAX_TICKS = 1000  # ticks per call of the compiled quiet ticks at most (signals are seen between calls)
 # the tasks' per-tick work the compiled quiet ticks know (Task.quiet): sim/quiet.py's codes
-QUIET_CODES = {"none": 0, "glide": 1, "escape": 2}
+QUIET_CODES = {"none": 0, "glide": 1, "escape": 2, "mission": 3}
 _QUIET_METHODS = ("before_tick", "ends", "after_tick")
 
 
@@ -570,6 +570,8 @@ class Worlds:
         b, z = np.zeros(n, bool), np.zeros(n)
         self._q_dummy_g = (b, z, z)
         self._q_dummy_m = (b, z, np.zeros((n, 3)), np.zeros((n, 3)), z, z, z, z, z, z, b, z, b)
+        zi = np.zeros(n, np.int64)
+        self._q_dummy_x = (z, z, z, z, z, zi, zi, z, z, b, np.zeros(7), np.zeros(10, np.int64))
 
     def _configure(self, i: int) -> None:
         """Sets world i's per-world values from its params and design (and a new MjData)."""
@@ -864,12 +866,17 @@ class Worlds:
         ix, a, task = self.ix, self.act, self.task
         met = getattr(task, "met", None)
         if self.quiet_code >= 1:
-            g = (task.fold_at_apex, task.fold_time, task.end_after)
+            g = (task.fold_at_apex, task.fold_time, getattr(task, "end_after", self._q_dummy_g[1]))
             pv = met.prev
             m = (pv.has, pv.t, pv.cg, pv.vel, pv.clear, pv.hull, met.z0, met.apex, met.glide_end_t, met.touchdown_t,
                  met.cleared, met.max_aoa, met.rising)
         else:
             g, m = self._q_dummy_g, self._q_dummy_m
+        if self.quiet_code == 3:
+            x = (task.depth, task.hold_z, task.climb_at, task.climb_target, task.throttle, task.hops_done, task.hops,
+                 met.exit_speed, task.later.z0, task.later.rising, task.quiet_constants, task.quiet_codes)
+        else:
+            x = self._q_dummy_x
         why, _ = native.stepper().quiet(
             self.quiet_code, max_ticks, stage, self.progress is not None, self.integ, ix.propeller_act, self.nq,
             self.nv, self.nu, self.ns, ix.root_body, ix.root_dof, ix.root_qpos, ix.wing_qpos[0], ix.wing_qpos[1],
@@ -886,7 +893,8 @@ class Worlds:
             self.waves, self.wave_rate, self.wave_slope, self.hw_armed, self.hw_has_prev, self.hw_prev, self.hw_t0,
             self.hw_closing, self._traj, self._traj_phase, self._traj_n,
             a.full, a.rate, a.inv_full, a.band, a.slope, a.stiff, a.scale, a.rad_per_kpa, a.max_rad, a.volume,
-            a.friction, a.pressure, a.moving, a.target, a.folded, a.pelvic, a.pelvic_lr, a.split, a.throttle, *g, *m)
+            a.friction, a.pressure, a.moving, a.target, a.folded, a.pelvic, a.pelvic_lr, a.split, a.throttle, *g, *m,
+            self.phase_t0, *x)
         return int(why)
 
     def _python_tick(self, ids: np.ndarray, wet: np.ndarray, nstep: np.ndarray) -> None:

@@ -608,6 +608,11 @@ def _bind_symbols() -> None:
     import llvmlite.binding as llb
 
     llb.add_symbol(FACTOR_SYMBOL, mjabi.function_address("mj_factorM"))
+    import ctypes
+
+    from .quiet import POW_SYMBOL
+
+    llb.add_symbol(POW_SYMBOL, ctypes.cast(ctypes.CDLL(None).pow, ctypes.c_void_p).value)  # libm's, as Python's x ** y
     for name in STEP_FUNCTIONS:
         llb.add_symbol(STEP_PREFIX + name, mjabi.function_address(name))
 

@@ -5,13 +5,14 @@ numpy (sim/engine.py: the actuators, the entry watch's step choice, what every r
 task's metrics, the divergence check, the trajectory's samples) costs 0.2-0.6 ms a tick whatever
 the batch's size, and made a run alone 4-5x the per-run loop it replaced. Most ticks of a run
 change nothing but numbers: no event, no phase, no crossing to interpolate. `quiet` runs those
-ticks here, compiled with the physics (the stepper's `tick`, called in-process with the GIL
+ticks here (the glide's, the escape's, the float's and the mission's: engine.QUIET_CODES), compiled with the physics (the stepper's `tick`, called in-process with the GIL
 released), and hands back to the engine's numpy code only a world whose tick needs it:
 
     before the tick  a world whose task's schedule acts now (the glide's fold at the apex or at
-                     fold_time, its end once it is back on the water) or that ends: code 1
-    after the tick   a world with a MuJoCo reset, a first tick, an apex, glide end or touchdown
-                     crossing, a water entry's contact or window end, the re-entry phase's end,
+                     fold_time, its end once it is back on the water; the mission's phase
+                     changes, wings, motor cut) or that ends: code 1
+    after the tick   a world with a MuJoCo reset, a first tick, an exit, apex, glide end or
+                     touchdown crossing, a water entry's contact or window end, the re-entry phase's end,
                      a divergence suspect, a full trajectory buffer, a progress report due, or
                      an air/water step choice too close to call in the last bit: code 2
 
@@ -19,8 +20,8 @@ Code 1 stops before any world's tick (the engine runs the schedule of the worlds
 `rare` and comes back with stage 1: tick the live worlds now); code 2 stops after the tick's
 physics, every other world's tick completed here (the engine completes the marked ones with its
 own numpy code, Worlds._post). Each world's arithmetic is the numpy code's, element by element
-(the same IEEE operations in the same order; clip and where as numpy evaluates them; libm's
-expm1 through math, as engine.libm does), so a world's floats do not depend on which path took
+(the same IEEE operations in the same order; clip, maximum and where as numpy evaluates them;
+libm's expm1 and asin through math and its pow by a bound name, as engine.libm calls them), so a world's floats do not depend on which path took
 its tick (tests/scenario/test_engine.py compares the two). A world's hypot in a sea (numba's is
 libm's, CPython's math.hypot is its own) only decides a comparison; a margin of 1e-12 m either
 side leaves it here, closer the tick is the engine's.
@@ -32,6 +33,9 @@ import math
 
 import numba
 import numpy as np
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from flyfish_mj.physics import layout as L
 
@@ -43,6 +47,36 @@ Q_ACTIVE = L.O_ACTIVE
 Q_ALPHA = L.O_ALPHA
 Q_AIRSPEED = L.O_AIRSPEED
 DEG = 180.0 / math.pi  # numpy's degrees: x * (180 / pi)
+POW_SYMBOL = "flyfish_mj_pow"  # libm's pow, bound by sim/native.py (LLVM would make pow(x, 2.0) x * x: 0.08 % differ)
+
+
+@intrinsic
+def _pow(typingctx, x, y):
+    """libm's pow(x, y), what Python's x ** y calls, by a name LLVM does not know (so not rewritten)."""
+    def codegen(context, builder, signature, args):
+        import llvmlite.ir as ir
+
+        d = ir.DoubleType()
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(d, [d, d]), POW_SYMBOL)
+        return builder.call(fn, args)
+
+    return types.float64(types.float64, types.float64), codegen
+
+
+@numba.njit(cache=True, nogil=True)
+def _maximum(a, b):
+    """numpy.maximum's float (NaN wins)."""
+    if math.isnan(a) or math.isnan(b):
+        return a + b
+    return a if a >= b else b
+
+
+@numba.njit(cache=True, nogil=True)
+def _minimum(a, b):
+    """numpy.minimum's float (NaN wins)."""
+    if math.isnan(a) or math.isnan(b):
+        return a + b
+    return a if a <= b else b
 
 
 @numba.njit(cache=True, nogil=True)
@@ -153,6 +187,62 @@ def _suspect(k, qpos, qvel, warn, div_cols, energy, e_lim, power, t):
 
 
 @numba.njit(cache=True, nogil=True)
+def _mission_before(k, mc, mcodes, t, phase, phase_t0, xmat, xpos, qvel, root_dof, speed, accel, wet, wings_dry,
+                    apex_now, a_folded, a_pelvic, a_throttle, g_fold_at_apex, g_fold_time, x_depth, x_hold_z,
+                    x_climb_at, x_climb_target, x_throttle, x_hops_done, x_hops):
+    """tasks/mission.py's before_tick and ends for world k: True where the schedule acts or the
+    mission ends (the engine's numpy runs it), else its quiet commands written (the pelvic fins'
+    pitch PD, the motor back on in the dive). mc: PITCH_V_REF, PITCH_SCHEDULE_MAX, PITCH_KP,
+    PITCH_KD, PELVIC_LIMIT, SETTLED_ACCEL, DIVE_PITCH; mcodes: the phase codes accelerate, wait,
+    climb, dive and the six of a hop in the air (mission.AIR)."""
+    ph = phase[k]
+    tk = t[k]
+    dtp = tk - phase_t0[k]
+    air = False
+    for j in range(4, mcodes.size):
+        if ph == mcodes[j]:
+            air = True
+    if ph == mcodes[3] and x_hops_done[k] >= x_hops[k] and tk - phase_t0[k] > 1.0:
+        return True  # the end
+    z = xpos[k, 2]
+    target = 0.0
+    if ph == mcodes[0]:
+        if dtp > 0.5 and (accel[k] < mc[5] or dtp > 6.0):
+            return True
+        target = _maximum(-0.2, _minimum(0.2, 0.5 * (-x_depth[k] - z)))
+    elif ph == mcodes[1]:
+        if tk >= x_climb_at[k] - 1e-9:
+            return True
+        target = _maximum(-0.2, _minimum(0.2, 0.5 * (x_hold_z[k] - z)))
+    elif ph == mcodes[2]:
+        if (wings_dry[k] and a_folded[k]) or wet[k] <= 0.0:
+            return True
+        target = x_climb_target[k]
+    elif air:
+        if not a_folded[k] and ((apex_now[k] and g_fold_at_apex[k]) or (g_fold_time[k] >= 0.0 and tk >= g_fold_time[k])):
+            return True
+        if wet[k] > 0.05:
+            return True
+    elif ph == mcodes[3]:
+        if dtp > 1.2 and x_hops_done[k] < x_hops[k]:
+            return True
+        target = mc[6]
+    if air:
+        a_pelvic[k] = 0.0
+    else:  # mission.pitch_commands
+        theta = math.asin(_clip(xmat[k, 6], -1.0, 1.0))
+        nose_up = -qvel[k, root_dof + 4]
+        q = mc[0] / _maximum(speed[k], 1.0)
+        sched = _minimum(mc[1], _pow(q, 2.0))
+        u = sched * (mc[2] * (target - theta) - mc[3] * nose_up)
+        a_pelvic[k] = _maximum(-mc[4], _minimum(mc[4], u))
+    if ph == mcodes[3] and dtp > 0.4:
+        a_throttle[k] = x_throttle[k]
+    return False
+
+
+
+@numba.njit(cache=True, nogil=True)
 def quiet(code, max_ticks, stage, has_progress, integ, prop, nq, nv, nu, ns, root, root_dof, q0, w0, w1, wa0, wa1,
           pa0, pa1, reentry_code, bad0, bad1, bad2, refine_s, window_s, margin, div_every,
           live, rare, p_nstep, p_refine, p_wet0,
@@ -165,11 +255,12 @@ def quiet(code, max_ticks, stage, has_progress, integ, prop, nq, nv, nu, ns, roo
           a_full, a_rate, a_inv_full, a_band, a_slope, a_stiff, a_scale, a_rad, a_max, a_volume, a_friction,
           a_pressure, a_moving, a_target, a_folded, a_pelvic, a_pelvic_lr, a_split, a_throttle,
           g_fold_at_apex, g_fold_time, g_end_after, m_has, m_t, m_cg, m_vel, m_clear, m_hull, m_z0, m_apex,
-          m_glide_end_t, m_touchdown_t, m_cleared, m_max_aoa, m_rising):
+          m_glide_end_t, m_touchdown_t, m_cleared, m_max_aoa, m_rising, phase_t0, x_depth, x_hold_z, x_climb_at,
+          x_climb_target, x_throttle, x_hops_done, x_hops, x_exit_speed, x_later_z0, x_later_rising, mc, mcodes):
     """Runs quiet ticks of a batch (the module docstring) until a world needs the engine, at
     most max_ticks; returns (why it stopped: 0 the budget, 1 before a tick, 2 after one; the
     ticks run). code: the task's per-tick work (0: none, the float; 1: the glide's; 2: the
-    escape's, the glide's with its end at the glide end). stage 1: start at the tick of the
+    escape's, the glide's with its end at the glide end; 3: the mission's). stage 1: start at the tick of the
     worlds `live` (the engine has run their schedule). The run_to_end loop's order throughout."""
     n = t.size
     ids = np.empty(n, np.int64)
@@ -189,7 +280,14 @@ def quiet(code, max_ticks, stage, has_progress, integ, prop, nq, nv, nu, ns, roo
                         stop = True
                     continue
                 any_live = True
-                if code >= 1:  # the glide's schedule (tasks/glide.py: before_tick, ends)
+                if code == 3:
+                    if _mission_before(k, mc, mcodes, t, phase, phase_t0, xmat, xpos, qvel, root_dof, speed, accel,
+                                       wet, wings_dry, apex_now, a_folded, a_pelvic, a_throttle, g_fold_at_apex,
+                                       g_fold_time, x_depth, x_hold_z, x_climb_at, x_climb_target, x_throttle,
+                                       x_hops_done, x_hops):
+                        rare[k] = True
+                        stop = True
+                elif code >= 1:  # the glide's schedule (tasks/glide.py: before_tick, ends)
                     if not a_folded[k] and ((apex_now[k] and g_fold_at_apex[k])
                                             or (g_fold_time[k] >= 0.0 and t[k] >= g_fold_time[k])):
                         rare[k] = True
@@ -259,19 +357,30 @@ def quiet(code, max_ticks, stage, has_progress, integ, prop, nq, nv, nu, ns, roo
                 r = True  # an entry's contact
             elif not math.isnan(hw_t0[k]) and not (t[k] < hw_t0[k] + window_s):
                 r = True  # an entry's window over
-            elif code >= 1:
-                if not m_has[k]:
+            elif code >= 1 and not m_has[k]:
+                r = True
+            elif code == 3 and math.isnan(x_exit_speed[k]):
+                r = m_hull[k] <= 0.0 and 0.0 < o[Q_CLEAR_HULL]  # the exit (FlightMetrics.exit_crossings)
+            elif code == 3 and not math.isnan(m_touchdown_t[k]):  # a later hop (LaterHops.tick)
+                vz = linvel[k, 2]
+                z0 = x_later_z0[k]
+                if m_hull[k] <= 0.0 and 0.0 < o[Q_CLEAR_HULL]:
                     r = True
-                else:
-                    vz = linvel[k, 2]
-                    pvz = m_vel[k, 2]
-                    if m_rising[k] and vz < 0.0 and 0.0 <= pvz:
-                        r = True  # the apex
-                    elif (math.isnan(m_glide_end_t[k]) and not m_rising[k] and com[k, 2] - m_z0[k] <= 0.0
-                          and 0.0 < m_cg[k, 2] - m_z0[k]):
-                        r = True  # the glide end
-                    elif m_cleared[k] and math.isnan(m_touchdown_t[k]) and clear <= 0.0 and 0.0 < m_clear[k]:
-                        r = True  # the touchdown
+                elif not math.isnan(z0):
+                    if x_later_rising[k] and vz < 0.0 and 0.0 <= m_vel[k, 2]:
+                        r = True
+                    elif not x_later_rising[k] and com[k, 2] <= z0 and z0 < m_cg[k, 2]:
+                        r = True
+            elif code >= 1:  # the glide, or the mission's first hop from its exit (FlightMetrics.update)
+                vz = linvel[k, 2]
+                pvz = m_vel[k, 2]
+                if m_rising[k] and vz < 0.0 and 0.0 <= pvz:
+                    r = True  # the apex
+                elif (math.isnan(m_glide_end_t[k]) and not m_rising[k] and com[k, 2] - m_z0[k] <= 0.0
+                      and 0.0 < m_cg[k, 2] - m_z0[k]):
+                    r = True  # the glide end
+                elif m_cleared[k] and math.isnan(m_touchdown_t[k]) and clear <= 0.0 and 0.0 < m_clear[k]:
+                    r = True  # the touchdown
             if not r:
                 s = _soon(k, out, linvel, period, waves, wave_rate, wave_slope, margin)
                 if s < 0:
@@ -325,16 +434,18 @@ def quiet(code, max_ticks, stage, has_progress, integ, prop, nq, nv, nu, ns, roo
                 traj_phase[k, at] = phase[k]
                 traj_n[k] = at + 1
             clear = o[Q_CLEAR]
-            if code >= 1:  # FlightMetrics.update's quiet part (mission=False)
-                if o[Q_AIRSPEED] > 0.5 and math.isnan(m_glide_end_t[k]):
+            if code >= 1:  # FlightMetrics.update's quiet part (a mission's first hop only), prev.keep
+                flying = code != 3 or (not math.isnan(x_exit_speed[k]) and math.isnan(m_touchdown_t[k]))
+                if flying and o[Q_AIRSPEED] > 0.5 and math.isnan(m_glide_end_t[k]):
                     deg = o[Q_ALPHA] * DEG
                     if deg > m_max_aoa[k]:
                         m_max_aoa[k] = deg
-                dz = com[k, 2] - m_z0[k]
-                if dz > m_apex[k]:
-                    m_apex[k] = dz
-                if clear > 0.0:
-                    m_cleared[k] = True
+                if flying:
+                    dz = com[k, 2] - m_z0[k]
+                    if dz > m_apex[k]:
+                        m_apex[k] = dz
+                    if clear > 0.0:
+                        m_cleared[k] = True
                 m_t[k] = t[k]
                 for i in range(3):
                     m_cg[k, i] = com[k, i]

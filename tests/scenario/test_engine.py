@@ -150,8 +150,7 @@ def test_the_compiled_quiet_ticks_equal_the_numpy_ticks(kind):
     # sim/quiet.py runs the ticks where no world has an event in native code; the engine's numpy
     # code runs every tick when compiled_ticks is off: the same runs, bit for bit, alone and batched
     params = [_params(kind, ov) for ov in CASES[kind]]
-    w = engine.Worlds(params[:1])
-    assert w.quiet_ready() == (kind != "mission")  # (the mission's ticks are all numpy's)
+    assert engine.Worlds(params[:1]).quiet_ready()
     for p in params:
         a, b = _run([p], True)[0], _run([p], False)[0]
         _same(a, b)

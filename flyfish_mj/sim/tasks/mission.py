@@ -92,6 +92,7 @@ class Mission(Task):
     reentry_phase = True
     metric_keys = METRIC_KEYS + ENTRY_PEAK_KEYS
     entry_peak_metrics = True
+    quiet = "mission"
 
     @classmethod
     def resolve(cls, params):
@@ -116,6 +117,10 @@ class Mission(Task):
         codes = {p: w.code_of(p) for p in ("accelerate", "wait", "climb", "dive") + AIR}
         self.code = codes
         self.air_codes = np.array([codes[p] for p in AIR])
+        # what the engine's compiled quiet ticks read of the schedule (sim/quiet.py's _mission_before)
+        self.quiet_constants = np.array([PITCH_V_REF, PITCH_SCHEDULE_MAX, PITCH_KP, PITCH_KD, PELVIC_LIMIT, SETTLED_ACCEL,
+                                         DIVE_PITCH])
+        self.quiet_codes = np.array([codes[p] for p in ("accelerate", "wait", "climb", "dive") + AIR], np.int64)
 
     def configure(self, w, i: int) -> None:
         s = w.params[i].scenario
