@@ -843,21 +843,25 @@ class Worlds:
                     self.messages[i] = bad
                     self.event(int(i), float(self.t_prev[i] + self.period[i]), "divergence", bad)
         if self.has_observers.any():
-            for i in np.flatnonzero(good & self.has_observers):
-                run = self.runs[i]
-                run.t, run.step = float(self.data[i].time), int(self.ticks[i])
-                self._observers[i].step(run)
+            self._observe(good)
         if self.progress is not None:
             for i in np.flatnonzero(good & (self.ticks % 50 == 0)):
                 self.progress(float(self.data[i].time))
 
+    def _observe(self, sel: np.ndarray) -> None:
+        """Lets the observers of worlds sel see the tick just taken."""
+        for i in np.flatnonzero(sel & self.has_observers):
+            run = self.runs[i]
+            run.t, run.step = float(self.data[i].time), int(self.ticks[i])
+            self._observers[i].step(run)
+
     # -- quiet ticks, compiled (sim/quiet.py) ----------------------------------------------------
     def quiet_ready(self) -> bool:
         """Returns True when run_to_end may hand this batch's quiet ticks to sim/quiet.py: the
-        compiled stepper, the task's own schedule, a task whose per-tick work it knows, no
-        observers (they see every tick) and no external integrator."""
+        compiled stepper, the task's own schedule, a task whose per-tick work it knows and no
+        external integrator (observers: one tick a call, then theirs)."""
         return (self.compiled_ticks and self.quiet_code >= 0 and self.kernel == "native" and self.autopilot
-                and self.integrate is None and not self.has_observers.any())
+                and self.integrate is None)
 
     def quiet(self, stage: int, max_ticks: int = QUIET_MAX_TICKS) -> int:
         """Runs quiet ticks in sim/quiet.py until a world needs this engine's Python; returns why
@@ -1278,15 +1282,21 @@ def run_to_end(w: Worlds, progress: Callable[[int], None] | None = None) -> list
     try:
         w.start()
         quiet = w.quiet_ready()
+        observed = bool(w.has_observers.any())  # observers see every tick: one quiet tick a call
         stage = 0
         while True:
             if quiet:  # the quiet ticks compiled, this loop's Python only where a world needs it
-                why = w.quiet(stage)
+                why = w.quiet(stage, 1 if observed else QUIET_MAX_TICKS)
                 stage = 0
                 if why == 0:
+                    if observed:
+                        w._observe(w.q_live)
                     continue
                 if why == 2:
-                    w._post(w.q_rare.copy(), w.q_nstep, w.q_refine, w.q_wet0.copy())
+                    rare = w.q_rare.copy()
+                    if observed:
+                        w._observe(w.q_live & ~rare)
+                    w._post(rare, w.q_nstep, w.q_refine, w.q_wet0.copy())
                     continue
                 live = w.q_live.copy()
                 ended = w.before(live & w.q_rare)

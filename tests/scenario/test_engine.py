@@ -168,3 +168,40 @@ def test_a_task_that_changes_a_quiet_method_runs_its_ticks_in_numpy():
 
     assert engine.quiet_code(Glide) == engine.QUIET_CODES["glide"] and engine.quiet_code(Late) == -1
     assert engine.quiet_code(registry.info("escape").task) == engine.QUIET_CODES["escape"]
+
+
+class _Recorder:
+    """An observer that keeps what it sees at every tick."""
+
+    def __init__(self):
+        self.seen = []
+
+    def start(self, run):
+        self.seen.append(("start", run.t, run.step))
+
+    def step(self, run):
+        c = run.controller
+        self.seen.append((run.t, run.step, c.phase, run.data.qpos.tobytes(), tuple(c.volumes_ml), c.pelvic))
+
+    def event(self, run, t, name, text):
+        self.seen.append(("event", t, name))
+
+    def finish(self, run, result):
+        self.seen.append(("finish", run.t, run.step, result.steps))
+
+
+@pytest.mark.parametrize("kind", ["glide", "mission"])
+def test_observers_see_every_tick_of_the_compiled_quiet_ticks(kind):
+    p = _params(kind, CASES[kind][1])
+    seen = []
+    for compiled in (True, False):
+        rec = _Recorder()
+        w = engine.Worlds([p], observers=[(rec,)])
+        w.compiled_ticks = compiled
+        res = engine.run_to_end(w)[0]
+        seen.append((rec.seen, res))
+    (a, ra), (b, rb) = seen
+    _same(ra, rb)
+    assert a == b
+    steps = [r[1] for r in a if not isinstance(r[0], str)]
+    assert steps == list(range(1, len(steps) + 1)) and len(steps) > 100  # every tick, in order
