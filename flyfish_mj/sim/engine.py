@@ -73,6 +73,7 @@ ENTRY_PEAK_METRICS = {"entry_peak_force_n": "entry_force_n", "entry_peak_water_l
                       "entry_peak_accel_mps2": "accel_mps2"}
 AIR_MARGIN_M = 0.02  # m: the air step is taken only while the robot is this much clearer than one tick of sinking
 _TRAJ_COLS = 15  # a sampled trajectory's row: t, CG (3), root quaternion (4), root velocity (3), alpha, wings (2), wet
+_TRAJ_ROWS = 256  # rows a batch's trajectories start with (a glide samples ~220; grown fourfold when full)
 DIVERGENCE_EVERY = 5  # ticks between full divergence checks in the air (every tick near the water)
 MODEL_CACHE = 32  # compiled designs kept per process
 _SLAM = bd.VECTOR_OFFSET["slam_force"]
@@ -177,7 +178,7 @@ class Design:
     (the same model at the near-water, the air and the entry time step)."""
 
     __slots__ = ("key", "spec", "model", "ix", "C", "n_water", "n_air", "n_entry", "water", "air", "entry", "lock",
-                 "held")
+                 "held", "spare")
 
     def __init__(self, key: str, params: Params):
         self.key = key
@@ -193,6 +194,23 @@ class Design:
         self.entry.opt.timestep = period / self.n_entry
         self.lock = threading.Lock()
         self.held = False
+        self.spare: list[mujoco.MjData] = []  # MjData a finished lone run gave back (simulate), reset before reuse
+
+    def new_data(self) -> mujoco.MjData:
+        """Returns an MjData of the model in its reset state: a spare one reset (what a new MjData
+        is: mj_makeData resets it), else a new one."""
+        with self.lock:
+            d = self.spare.pop() if self.spare else None
+        if d is None:
+            return mujoco.MjData(self.model)
+        mujoco.mj_resetData(self.model, d)
+        return d
+
+    def give_back(self, data: mujoco.MjData) -> None:
+        """Keeps an MjData no one reads any more for the next run of this design (at most two)."""
+        with self.lock:
+            if len(self.spare) < 2:
+                self.spare.append(data)
 
     def stepping(self, n: int) -> mujoco.MjModel:
         """Returns the model a tick of n steps steps with (its time step: control period / n)."""
@@ -546,8 +564,8 @@ class Worlds:
         self.hw_speed0 = np.full(n, np.nan)  # the CG's speed at the contact (m/s)
         self.entry_peaks: list[list[dict[str, float]]] = [[] for _ in range(n)]  # per world, one row an entry
         # the sampled trajectories: rows of _TRAJ_COLS values and the phase code, per world (grown as needed)
-        self._traj = np.empty((n, 16, _TRAJ_COLS))
-        self._traj_phase = np.zeros((n, 16), np.int64)
+        self._traj = np.empty((n, _TRAJ_ROWS, _TRAJ_COLS))
+        self._traj_phase = np.zeros((n, _TRAJ_ROWS), np.int64)
         self._traj_n = np.zeros(n, np.int64)
         self.views = [WorldController(self, i) for i in range(n)]
         self._observers = [Observers(tuple(o or ())) for o in (observers or [()] * n)]
@@ -586,7 +604,7 @@ class Worlds:
         self.n_water[i], self.n_air[i], self.n_entry[i] = d.n_water, d.n_air, d.n_entry
         self.mp_water[i], self.mp_air[i], self.mp_entry[i] = d.water._address, d.air._address, d.entry._address
         self.every[i] = max(1, int(round(TRAJECTORY_PERIOD_S / p.sim.control_period)))
-        self.data[i] = mujoco.MjData(d.model)
+        self.data[i] = d.new_data()
         self.dp[i] = self.data[i]._address
         C = self.C[i] = d.C
         wave = C[L.C_WAVE_N] > 0
@@ -1123,8 +1141,8 @@ class Worlds:
         w0, w1 = ix.wing_qpos
         ids = np.flatnonzero(sel)
         at = self._traj_n[ids]
-        if at.max() >= self._traj.shape[1]:  # room for twice as many rows
-            cap = 2 * self._traj.shape[1]
+        if at.max() >= self._traj.shape[1]:  # room for four times as many rows
+            cap = 4 * self._traj.shape[1]
             grown = np.empty((self.n, cap, _TRAJ_COLS))
             grown[:, :self._traj.shape[1]] = self._traj
             phases = np.zeros((self.n, cap), np.int64)

@@ -11,8 +11,8 @@ released), and hands back to the engine's numpy code only a world whose tick nee
     before the tick  a world whose task's schedule acts now (the glide's fold at the apex or at
                      fold_time, its end once it is back on the water; the mission's phase
                      changes, wings, motor cut) or that ends: code 1
-    after the tick   a world with a MuJoCo reset, a first tick, an exit, apex, glide end or
-                     touchdown crossing, a water entry's contact or window end, the re-entry phase's end,
+    after the tick   a world with a MuJoCo reset, an exit, apex, glide end or touchdown
+                     crossing, a water entry's contact or window end, the re-entry phase's end,
                      a divergence suspect, a full trajectory buffer, a progress report due, or
                      an air/water step choice too close to call in the last bit: code 2
 
@@ -358,7 +358,7 @@ def quiet(code, max_ticks, stage, has_progress, integ, prop, nq, nv, nu, ns, roo
             elif not math.isnan(hw_t0[k]) and not (t[k] < hw_t0[k] + window_s):
                 r = True  # an entry's window over
             elif code >= 1 and not m_has[k]:
-                r = True
+                pass  # the first tick: nothing to compare with yet (FlightMetrics.update's `first`)
             elif code == 3 and math.isnan(x_exit_speed[k]):
                 r = m_hull[k] <= 0.0 and 0.0 < o[Q_CLEAR_HULL]  # the exit (FlightMetrics.exit_crossings)
             elif code == 3 and not math.isnan(m_touchdown_t[k]):  # a later hop (LaterHops.tick)
@@ -436,16 +436,19 @@ def quiet(code, max_ticks, stage, has_progress, integ, prop, nq, nv, nu, ns, roo
             clear = o[Q_CLEAR]
             if code >= 1:  # FlightMetrics.update's quiet part (a mission's first hop only), prev.keep
                 flying = code != 3 or (not math.isnan(x_exit_speed[k]) and math.isnan(m_touchdown_t[k]))
+                if flying and not m_has[k]:  # the first tick: `cleared` from its clearance (a glide's: False)
+                    m_cleared[k] = clear > 0.0 and code == 3
                 if flying and o[Q_AIRSPEED] > 0.5 and math.isnan(m_glide_end_t[k]):
                     deg = o[Q_ALPHA] * DEG
                     if deg > m_max_aoa[k]:
                         m_max_aoa[k] = deg
-                if flying:
+                if flying and m_has[k]:
                     dz = com[k, 2] - m_z0[k]
                     if dz > m_apex[k]:
                         m_apex[k] = dz
                     if clear > 0.0:
                         m_cleared[k] = True
+                m_has[k] = True
                 m_t[k] = t[k]
                 for i in range(3):
                     m_cg[k, i] = com[k, i]

@@ -45,6 +45,8 @@ def simulate(
     w = Worlds([params], observers=[tuple(observers)])
     w.progress = progress
     result = run_to_end(w)[0]
+    if not observers:  # no one else holds this run's MjData: the next run of its design reuses it
+        w.designs[0].give_back(w.data[0])
     if result.status != "ok" and raise_on_divergence:
         raise DivergenceError(result.message)
     return result
