@@ -583,7 +583,7 @@ class Worlds:
         self.compiled_ticks = True  # False: every tick in this module's numpy (the reference the tests compare)
         self.quiet_code = quiet_code(task_cls)
         self._reentry_code = self.code_of("re-entry")
-        self.q_live, self.q_rare = np.zeros(n, bool), np.zeros(n, bool)
+        self.q_stage, self.q_why = np.zeros(n, np.int64), np.zeros(n, np.int64)
         self.q_nstep, self.q_refine, self.q_wet0 = np.zeros(n, np.int64), np.zeros(n, bool), np.zeros(n, bool)
         b, z = np.zeros(n, bool), np.zeros(n)
         self._q_dummy_g = (b, z, z)
@@ -881,10 +881,12 @@ class Worlds:
         return (self.compiled_ticks and self.quiet_code >= 0 and self.kernel == "native" and self.autopilot
                 and self.integrate is None)
 
-    def quiet(self, stage: int, max_ticks: int = QUIET_MAX_TICKS) -> int:
-        """Runs quiet ticks in sim/quiet.py until a world needs this engine's Python; returns why
-        it stopped (0: the tick budget; 1: before a tick, the worlds self.q_rare need their
-        schedule, self.q_live are live; 2: after a tick, the worlds self.q_rare need _post)."""
+    def quiet(self, max_ticks: int = QUIET_MAX_TICKS) -> int:
+        """Runs quiet ticks in sim/quiet.py, world after world, each until it needs this engine's
+        Python or has run max_ticks; self.q_why says where each stopped (0: the budget, after a
+        tick; 1: before a tick, to run its schedule or finish it; 2: after a tick, whose rest is
+        _post's; -1: not started or finished). Worlds with self.q_stage 1 start at their tick.
+        Returns the ticks run."""
         ix, a, task = self.ix, self.act, self.task
         met = getattr(task, "met", None)
         if self.quiet_code >= 1:
@@ -899,12 +901,12 @@ class Worlds:
                  met.exit_speed, task.later.z0, task.later.rising, task.quiet_constants, task.quiet_codes)
         else:
             x = self._q_dummy_x
-        why, _ = native.stepper().quiet(
-            self.quiet_code, max_ticks, stage, self.progress is not None, self.integ, ix.propeller_act, self.nq,
+        return int(native.stepper().quiet(
+            self.quiet_code, max_ticks, self.progress is not None, self.integ, ix.propeller_act, self.nq,
             self.nv, self.nu, self.ns, ix.root_body, ix.root_dof, ix.root_qpos, ix.wing_qpos[0], ix.wing_qpos[1],
             ix.wing_act[0], ix.wing_act[1], ix.pelvic_act[0], ix.pelvic_act[1], self._reentry_code, _BADQPOS,
             _BADQVEL, _BADQACC, ENTRY_REFINE_S, ENTRY_WINDOW_S, AIR_MARGIN_M, DIVERGENCE_EVERY,
-            self.q_live, self.q_rare, self.q_nstep, self.q_refine, self.q_wet0,
+            self.q_stage, self.q_why, self.q_nstep, self.q_refine, self.q_wet0,
             self.mp_water, self.mp_air, self.mp_entry, self.dp, self.n_water, self.n_air, self.n_entry,
             self.ctrl, self.fresh, self.seen_t, self.seen_dt, self.seen_q, self.seen_v, self.seen_u, self.watch,
             self.peaks, self.t, self.qpos, self.qvel, self.acc, self.com, self.linvel, self.xpos, self.xmat, self.out,
@@ -916,8 +918,7 @@ class Worlds:
             self.hw_closing, self._traj, self._traj_phase, self._traj_n,
             a.full, a.rate, a.inv_full, a.band, a.slope, a.stiff, a.scale, a.rad_per_kpa, a.max_rad, a.volume,
             a.friction, a.pressure, a.moving, a.target, a.folded, a.pelvic, a.pelvic_lr, a.split, a.throttle, *g, *m,
-            self.phase_t0, *x)
-        return int(why)
+            self.phase_t0, *x))
 
     def _python_tick(self, ids: np.ndarray, wet: np.ndarray, nstep: np.ndarray) -> None:
         """The native tick's steps in Python (the Python reference kernel, or no numba): the same
@@ -1301,27 +1302,29 @@ def run_to_end(w: Worlds, progress: Callable[[int], None] | None = None) -> list
         w.start()
         quiet = w.quiet_ready()
         observed = bool(w.has_observers.any())  # observers see every tick: one quiet tick a call
-        stage = 0
-        while True:
-            if quiet:  # the quiet ticks compiled, this loop's Python only where a world needs it
-                why = w.quiet(stage, 1 if observed else QUIET_MAX_TICKS)
-                stage = 0
-                if why == 0:
-                    if observed:
-                        w._observe(w.q_live)
-                    continue
-                if why == 2:
-                    rare = w.q_rare.copy()
-                    if observed:
-                        w._observe(w.q_live & ~rare)
-                    w._post(rare, w.q_nstep, w.q_refine, w.q_wet0.copy())
-                    continue
-                live = w.q_live.copy()
-                ended = w.before(live & w.q_rare)
-            else:
-                live = w.active & (w.t < w.t_end)
-                live &= w.ok
+        while quiet:  # the quiet ticks compiled; this loop's Python only where a world needs it
+            w.quiet(1 if observed else QUIET_MAX_TICKS)
+            why = w.q_why
+            if observed:
+                w._observe(why == 0)
+            post = why == 2
+            if post.any():
+                w._post(post, w.q_nstep, w.q_refine, w.q_wet0.copy())
+            pre = why == 1
+            if pre.any():
+                live = pre & w.active & (w.t < w.t_end) & w.ok
                 ended = w.before(live)
+                for i in np.flatnonzero(pre & (~live | ended)):
+                    w.finish(int(i))
+                    if progress is not None:
+                        progress(int(i))
+                w.q_stage[live & ~ended] = 1
+            if w.finished[w.started].all():
+                break
+        while not quiet:
+            live = w.active & (w.t < w.t_end)
+            live &= w.ok
+            ended = w.before(live)
             for i in np.flatnonzero((w.started & ~w.finished) & (~live | ended)):
                 w.finish(int(i))
                 if progress is not None:
@@ -1329,10 +1332,6 @@ def run_to_end(w: Worlds, progress: Callable[[int], None] | None = None) -> list
             live &= ~ended
             if not live.any():
                 break
-            if quiet:
-                w.q_live[:] = live
-                stage = 1
-                continue
             w.tick(live)
         return list(w.results)
     except BaseException:

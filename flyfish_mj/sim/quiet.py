@@ -243,9 +243,9 @@ def _mission_before(k, mc, mcodes, t, phase, phase_t0, xmat, xpos, qvel, root_do
 
 
 @numba.njit(cache=True, nogil=True)
-def quiet(code, max_ticks, stage, has_progress, integ, prop, nq, nv, nu, ns, root, root_dof, q0, w0, w1, wa0, wa1,
+def quiet(code, max_ticks, has_progress, integ, prop, nq, nv, nu, ns, root, root_dof, q0, w0, w1, wa0, wa1,
           pa0, pa1, reentry_code, bad0, bad1, bad2, refine_s, window_s, margin, div_every,
-          live, rare, p_nstep, p_refine, p_wet0,
+          stage, why, p_nstep, p_refine, p_wet0,
           mp_water, mp_air, mp_entry, dp, n_water, n_air, n_entry,
           ctrl, fresh, seen_t, seen_dt, seen_q, seen_v, seen_u, watch, peaks,
           t, qpos, qvel, acc, com, linvel, xpos, xmat, out, sens, warn, energy,
@@ -257,59 +257,60 @@ def quiet(code, max_ticks, stage, has_progress, integ, prop, nq, nv, nu, ns, roo
           g_fold_at_apex, g_fold_time, g_end_after, m_has, m_t, m_cg, m_vel, m_clear, m_hull, m_z0, m_apex,
           m_glide_end_t, m_touchdown_t, m_cleared, m_max_aoa, m_rising, phase_t0, x_depth, x_hold_z, x_climb_at,
           x_climb_target, x_throttle, x_hops_done, x_hops, x_exit_speed, x_later_z0, x_later_rising, mc, mcodes):
-    """Runs quiet ticks of a batch (the module docstring) until a world needs the engine, at
-    most max_ticks; returns (why it stopped: 0 the budget, 1 before a tick, 2 after one; the
-    ticks run). code: the task's per-tick work (0: none, the float; 1: the glide's; 2: the
-    escape's, the glide's with its end at the glide end; 3: the mission's). stage 1: start at the tick of the
-    worlds `live` (the engine has run their schedule). The run_to_end loop's order throughout."""
+    """Runs quiet ticks of a batch (the module docstring), world after world (each its own run:
+    a world's ticks in a row keep its MjData in the cache), each until it needs the engine or
+    has run max_ticks; why[k] says where world k stopped: 0 the budget (after a tick), 1 before a
+    tick (not live, or its schedule acts: the engine runs it), 2 after a tick whose rest is the
+    engine's (Worlds._post; p_nstep, p_refine, p_wet0 hold what it needs), -1 not started or
+    finished. code: the task's per-tick work (0: none, the float; 1: the glide's; 2: the
+    escape's, the glide's with its end at the glide end; 3: the mission's). stage[k] 1: world k
+    starts at its tick (the engine has run its schedule); reset to 0. The run_to_end loop's
+    order throughout. Returns the ticks run."""
     n = t.size
-    ids = np.empty(n, np.int64)
+    one = np.zeros(1, np.int64)
     mp = np.zeros(n, np.int64)
     soon = np.zeros(n, np.int64)
-    done = 0
-    while done < max_ticks:
-        if stage == 0:
-            any_live = False
-            stop = False
-            for k in range(n):
-                rare[k] = False
-                lv = active[k] and t[k] < t_end[k] and ok[k]
-                live[k] = lv
-                if not lv:
-                    if started[k] and not finished[k]:
-                        stop = True
-                    continue
-                any_live = True
+    total = 0
+    for k in range(n):
+        why[k] = -1
+        watch[k] = False
+        if finished[k] or not started[k]:
+            continue
+        st = stage[k]
+        stage[k] = 0
+        done = 0
+        while True:
+            if done >= max_ticks:
+                why[k] = 0
+                break
+            if st == 0:
+                if not (active[k] and t[k] < t_end[k] and ok[k]):
+                    why[k] = 1
+                    break
+                pre = False
                 if code == 3:
                     if _mission_before(k, mc, mcodes, t, phase, phase_t0, xmat, xpos, qvel, root_dof, speed, accel,
                                        wet, wings_dry, apex_now, a_folded, a_pelvic, a_throttle, g_fold_at_apex,
                                        g_fold_time, x_depth, x_hold_z, x_climb_at, x_climb_target, x_throttle,
                                        x_hops_done, x_hops):
-                        rare[k] = True
-                        stop = True
+                        pre = True
                 elif code >= 1:  # the glide's schedule (tasks/glide.py: before_tick, ends)
                     if not a_folded[k] and ((apex_now[k] and g_fold_at_apex[k])
                                             or (g_fold_time[k] >= 0.0 and t[k] >= g_fold_time[k])):
-                        rare[k] = True
+                        pre = True
                     ea = g_end_after[k]
                     if math.isnan(ea):
                         if not math.isnan(m_glide_end_t[k]) and not math.isnan(m_touchdown_t[k]):
-                            rare[k] = True
+                            pre = True
                     elif t[k] >= ea - 1e-9:
-                        rare[k] = True
+                        pre = True
                     if code == 2 and not math.isnan(m_glide_end_t[k]):
-                        rare[k] = True
-                    if rare[k]:
-                        stop = True
-            if stop or not any_live:
-                return 1, done
-        stage = 0
-        # -- the tick (Worlds._physics)
-        m = 0
-        for k in range(n):
-            watch[k] = False
-            if not live[k]:
-                continue
+                        pre = True
+                if pre:
+                    why[k] = 1
+                    break
+            st = 0
+            # -- the tick (Worlds._physics)
             _actuate(k, period, wa0, wa1, pa0, pa1, prop, ctrl, a_full, a_rate, a_inv_full, a_band, a_slope, a_stiff,
                      a_scale, a_rad, a_max, a_volume, a_friction, a_pressure, a_moving, a_target, a_pelvic,
                      a_pelvic_lr, a_split, a_throttle)
@@ -329,17 +330,14 @@ def quiet(code, max_ticks, stage, has_progress, integ, prop, nq, nv, nu, ns, roo
             else:
                 p_nstep[k] = n_air[k]
                 mp[k] = mp_air[k]
-            ids[m] = k
-            m += 1
-        tick(ids[:m], mp, dp, p_nstep, integ, prop, nq, nv, nu, ns, root, root_dof, ctrl, fresh, seen_t, seen_dt,
-             seen_q, seen_v, seen_u, watch, peaks, t, qpos, qvel, acc, com, linvel, xpos, xmat, out, sens, warn, energy)
-        done += 1
-        # -- what needs the engine after it (Worlds._post's rare branches)
-        stop = False
-        for k in range(n):
-            rare[k] = False
-        for j in range(m):
-            k = ids[j]
+            one[0] = k
+            tick(one, mp, dp, p_nstep, integ, prop, nq, nv, nu, ns, root, root_dof, ctrl, fresh, seen_t, seen_dt,
+                 seen_q, seen_v, seen_u, watch, peaks, t, qpos, qvel, acc, com, linvel, xpos, xmat, out, sens, warn,
+                 energy)
+            watch[k] = False
+            done += 1
+            total += 1
+            # -- what needs the engine after it (Worlds._post's rare branches)
             r = False
             counts = np.int64(warn[k, bad0]) + np.int64(warn[k, bad1]) + np.int64(warn[k, bad2])
             tk = ticks[k] + 1
@@ -390,14 +388,10 @@ def quiet(code, max_ticks, stage, has_progress, integ, prop, nq, nv, nu, ns, roo
                     if (tk % div_every == 0 or s == 1) and _suspect(k, qpos, qvel, warn, div_cols, energy, e_lim,
                                                                     power, t):
                         r = True
-            rare[k] = r
             if r:
-                stop = True
-        # -- the quiet worlds' tick completed (Worlds._post, _read, the task's after_tick, _entries)
-        for j in range(m):
-            k = ids[j]
-            if rare[k]:
-                continue
+                why[k] = 2
+                break
+            # -- the tick completed (Worlds._post, _read, the task's after_tick, _entries)
             ns_k = p_nstep[k]
             steps[k] += ns_k
             if p_refine[k]:
@@ -467,6 +461,4 @@ def quiet(code, max_ticks, stage, has_progress, integ, prop, nq, nv, nu, ns, roo
             hw_prev[k, 2] = math.sqrt(lx * lx + ly * ly + lz * lz)
             hw_has_prev[k] = True
             wet_soon[k] = soon[k] == 1
-        if stop:
-            return 2, done
-    return 0, done
+    return total
