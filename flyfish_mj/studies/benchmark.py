@@ -419,13 +419,24 @@ def vector_env_speed(params: Params, n_envs: int = VECTOR_ENVS, vec_steps: int =
         hopper = None
         why = f"{type(exc).__name__}: {exc}"
     best_v = best_h = math.inf
+    # the physics of the timed steps: every tick's steps per world, by model (water, air, entry)
+    counts = [np.zeros((c.w.n, 3), np.int64) for c in vec.cores]
+    for c, cnt in zip(vec.cores, counts):
+        c.w._post = _counting_post(c.w, cnt)
     try:
-        for _ in range(rounds):
+        for r in range(rounds):
             acts = [vec.action_space.sample() for _ in range(vec_steps)]
+            if r == 0:
+                starts = [[_copy_data(c.w.designs[i].model, c.w.data[i]) for i in range(c.w.n)] for c in vec.cores]
+                models = [[c.w.designs[i] for i in range(c.w.n)] for c in vec.cores]
+            for cnt in counts:
+                cnt[:] = 0
             t0 = time.perf_counter()
             for a in acts:
                 vec.step(a)
             best_v = min(best_v, time.perf_counter() - t0)
+            if r == 0:
+                steps = [cnt.copy() for cnt in counts]
             if hopper is not None:
                 ha = [hopper.action_space.sample() for _ in range(hopper_steps)]
                 t0 = time.perf_counter()
@@ -439,11 +450,96 @@ def vector_env_speed(params: Params, n_envs: int = VECTOR_ENVS, vec_steps: int =
         if hopper is not None:
             hopper.close()
     v_rate = n_envs * vec_steps / best_v
+    bare_s, hooked_s = _replay_steps(starts, models, steps, len(vec.cores), rounds)
+    total = int(sum(int(x.sum()) for x in steps))
     out: dict[str, Any] = {"vector_env_steps_per_s": round(v_rate, 1), "vector_envs": n_envs,
-                           "vector_env_ticks_per_step": 5}
+                           "vector_env_ticks_per_step": 5,
+                           "vector_env_physics_steps_per_env_step": round(total / (n_envs * vec_steps), 2),
+                           "vector_env_bare_bound_steps_per_s": round(n_envs * vec_steps / bare_s, 1),
+                           "vector_env_hooked_bound_steps_per_s": round(n_envs * vec_steps / hooked_s, 1)}
     if hopper is None:
         out.update(hopper_v5_steps_per_s=None, vector_env_vs_hopper=None, hopper_error=why)
     else:
         h_rate = hopper_steps / best_h
-        out.update(hopper_v5_steps_per_s=round(h_rate, 1), vector_env_vs_hopper=round(v_rate / h_rate, 3))
+        out.update(hopper_v5_steps_per_s=round(h_rate, 1), vector_env_vs_hopper=round(v_rate / h_rate, 3),
+                   vector_env_bare_bound_vs_hopper=round(out["vector_env_bare_bound_steps_per_s"] / h_rate, 3),
+                   vector_env_hooked_bound_vs_hopper=round(out["vector_env_hooked_bound_steps_per_s"] / h_rate, 3))
     return out
+
+
+def _counting_post(w, cnt: np.ndarray):
+    """Returns w._post that also adds each tick's steps of every world to cnt (water, air, entry
+    columns): what the vector env's timed steps cost in physics, for _replay_steps."""
+    post = w._post
+
+    def counted(sel, nstep, refine, wet):
+        near = sel & wet & ~refine
+        cnt[near, 0] += nstep[near]
+        air = sel & ~wet & ~refine
+        cnt[air, 1] += nstep[air]
+        cnt[sel & refine, 2] += nstep[sel & refine]
+        return post(sel, nstep, refine, wet)
+
+    return counted
+
+
+def _copy_data(model: mujoco.MjModel, data: mujoco.MjData) -> mujoco.MjData:
+    d = mujoco.MjData(model)
+    mujoco.mj_copyData(d, model, data)
+    return d
+
+
+def _replay_steps(starts, designs, steps, threads: int, rounds: int) -> tuple[float, float]:
+    """Returns the wall time (s, best of rounds) of the vector env's timed physics steps taken
+    with no Python per step on `threads` threads (a share of the worlds each, as the env's):
+    by plain MuJoCo (mj_step of the models without their fluid constants, no passive hook), then
+    with the compiled fluid hook on the worlds' own models; from the worlds' states at the start
+    of the timed steps, as many steps of each model as each world took there."""
+    import threading
+
+    from ..sim import native
+
+    stepper = native.stepper()
+    bare = {}
+
+    def job(hooked: bool):
+        parts = []
+        for st, ds, cnt in zip(starts, designs, steps):
+            datas = [_copy_data(d.model, x) for d, x in zip(ds, st)]
+            mps = []
+            for col, key in enumerate(("water", "air", "entry")):
+                ms = []
+                for d in ds:
+                    m = getattr(d, key)
+                    if not hooked:
+                        m = bare.setdefault((id(d), key), bare_model(m))
+                    ms.append(m._address)
+                mps.append(np.array(ms, np.int64))
+            parts.append((datas, np.array([x._address for x in datas], np.int64), mps, cnt))
+        return parts
+
+    def run(part):
+        datas, dp, mps, cnt = part
+        ids = np.arange(len(datas), dtype=np.int64)
+        for col in range(3):
+            stepper.bare_steps(ids, mps[col], dp, np.ascontiguousarray(cnt[:, col]))
+
+    best = {False: math.inf, True: math.inf}
+    for _ in range(rounds):
+        for hooked in (False, True):
+            parts = job(hooked)
+            saved = mujoco.get_mjcb_passive()
+            if not hooked:
+                mujoco.set_mjcb_passive(None)
+            try:
+                ths = [threading.Thread(target=run, args=(p,)) for p in parts[:max(1, threads)]]
+                t0 = time.perf_counter()
+                for th in ths:
+                    th.start()
+                for th in ths:
+                    th.join()
+                best[hooked] = min(best[hooked], time.perf_counter() - t0)
+            finally:
+                if not hooked and saved is not None:
+                    native.restore()
+    return best[False], best[True]

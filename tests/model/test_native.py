@@ -141,7 +141,8 @@ def test_a_run_beside_a_thread_that_compiles_is_the_run_alone():
     # MuJoCo's compiler steps every new model once; the hook stays installed through it, so a
     # run never loses its loads while another thread builds models (it lost its buoyancy and
     # ended 7.8 m away in z when compiling switched the hook off)
-    p = Params().replace(scenario__kind="float", scenario__duration=3.0)
+    # (10 s of floating: ~0.3 s of CPU on the compiled quiet ticks, several models' compile time)
+    p = Params().replace(scenario__kind="float", scenario__duration=10.0)
     alone = simulate(p)
     done = threading.Event()
     built: list = []
