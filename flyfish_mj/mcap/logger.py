@@ -137,6 +137,10 @@ class McapLogger:
         finally:
             self._release()
 
+    def ticks_to_next(self, step: int) -> int:
+        """Returns how many ticks after tick `step` the next sample is (its step() does nothing between)."""
+        return self._every - step % self._every
+
     def step(self, run) -> None:
         """Logs a sample every N control ticks (N = round(control rate / log rate))."""
         if run.step % self._every:

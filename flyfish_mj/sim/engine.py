@@ -584,6 +584,7 @@ class Worlds:
         self.quiet_code = quiet_code(task_cls)
         self._reentry_code = self.code_of("re-entry")
         self.q_stage, self.q_why = np.zeros(n, np.int64), np.zeros(n, np.int64)
+        self.q_budget = np.zeros(n, np.int64)
         self.q_nstep, self.q_refine, self.q_wet0 = np.zeros(n, np.int64), np.zeros(n, bool), np.zeros(n, bool)
         b, z = np.zeros(n, bool), np.zeros(n)
         self._q_dummy_g = (b, z, z)
@@ -881,9 +882,9 @@ class Worlds:
         return (self.compiled_ticks and self.quiet_code >= 0 and self.kernel == "native" and self.autopilot
                 and self.integrate is None)
 
-    def quiet(self, max_ticks: int = QUIET_MAX_TICKS) -> int:
+    def quiet(self, budget: np.ndarray | None = None) -> int:
         """Runs quiet ticks in sim/quiet.py, world after world, each until it needs this engine's
-        Python or has run max_ticks; self.q_why says where each stopped (0: the budget, after a
+        Python or has run budget[k] ticks (default QUIET_MAX_TICKS); self.q_why says where each stopped (0: the budget, after a
         tick; 1: before a tick, to run its schedule or finish it; 2: after a tick, whose rest is
         _post's; -1: not started or finished). Worlds with self.q_stage 1 start at their tick.
         Returns the ticks run."""
@@ -901,8 +902,11 @@ class Worlds:
                  met.exit_speed, task.later.z0, task.later.rising, task.quiet_constants, task.quiet_codes)
         else:
             x = self._q_dummy_x
+        if budget is None:
+            budget = self.q_budget
+            budget[:] = QUIET_MAX_TICKS
         return int(native.stepper().quiet(
-            self.quiet_code, max_ticks, self.progress is not None, self.integ, ix.propeller_act, self.nq,
+            self.quiet_code, budget, self.progress is not None, self.integ, ix.propeller_act, self.nq,
             self.nv, self.nu, self.ns, ix.root_body, ix.root_dof, ix.root_qpos, ix.wing_qpos[0], ix.wing_qpos[1],
             ix.wing_act[0], ix.wing_act[1], ix.pelvic_act[0], ix.pelvic_act[1], self._reentry_code, _BADQPOS,
             _BADQVEL, _BADQACC, ENTRY_REFINE_S, ENTRY_WINDOW_S, AIR_MARGIN_M, DIVERGENCE_EVERY,
@@ -1301,9 +1305,15 @@ def run_to_end(w: Worlds, progress: Callable[[int], None] | None = None) -> list
     try:
         w.start()
         quiet = w.quiet_ready()
-        observed = bool(w.has_observers.any())  # observers see every tick: one quiet tick a call
+        observed = bool(w.has_observers.any())  # a world's observers: quiet ticks up to the next one they need
         while quiet:  # the quiet ticks compiled; this loop's Python only where a world needs it
-            w.quiet(1 if observed else QUIET_MAX_TICKS)
+            budget = None
+            if observed:
+                budget = w.q_budget
+                budget[:] = QUIET_MAX_TICKS
+                for i in np.flatnonzero(w.has_observers & ~w.finished):
+                    budget[i] = w._observers[i].ticks_to_next(int(w.ticks[i]), w.events[i])
+            w.quiet(budget)
             why = w.q_why
             if observed:
                 w._observe(why == 0)

@@ -25,7 +25,9 @@ if TYPE_CHECKING:  # pragma: no cover
 
 
 class Observer(Protocol):
-    """Receives a run as it happens (MCAP logger, video recorder, ...)."""
+    """Receives a run as it happens (MCAP logger, video recorder, ...). An observer that acts
+    only at some ticks may also define ticks_to_next(step) -> int: how many ticks after tick
+    `step` it next acts (its step() at the ticks between does nothing, so they may be skipped)."""
 
     def start(self, run: "Run") -> None: ...
     def step(self, run: "Run") -> None: ...
@@ -81,6 +83,20 @@ class Observers:
         """Calls start on every observer."""
         for ob in self.observers:
             ob.start(run)
+
+    def ticks_to_next(self, step: int, events: list) -> int:
+        """Returns how many ticks after tick `step` (the run's ticks so far) the observers next
+        need to see one: 1 while events wait to be passed on (they go out after the next tick's
+        step, as at every tick), else the least of their ticks_to_next(step) (an observer
+        without it sees every tick: 1). The batch engine's quiet ticks skip the rest (at those
+        ticks the observers' step would do nothing)."""
+        if self._sent < len(events):
+            return 1
+        n = 1 << 30
+        for ob in self.observers:
+            f = getattr(ob, "ticks_to_next", None)
+            n = min(n, 1 if f is None else max(1, int(f(step))))
+        return n
 
     def step(self, run: Run) -> None:
         """Calls step on every observer, then passes on the controller's new events."""

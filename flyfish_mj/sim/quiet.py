@@ -243,7 +243,7 @@ def _mission_before(k, mc, mcodes, t, phase, phase_t0, xmat, xpos, qvel, root_do
 
 
 @numba.njit(cache=True, nogil=True)
-def quiet(code, max_ticks, has_progress, integ, prop, nq, nv, nu, ns, root, root_dof, q0, w0, w1, wa0, wa1,
+def quiet(code, budget, has_progress, integ, prop, nq, nv, nu, ns, root, root_dof, q0, w0, w1, wa0, wa1,
           pa0, pa1, reentry_code, bad0, bad1, bad2, refine_s, window_s, margin, div_every,
           stage, why, p_nstep, p_refine, p_wet0,
           mp_water, mp_air, mp_entry, dp, n_water, n_air, n_entry,
@@ -259,7 +259,7 @@ def quiet(code, max_ticks, has_progress, integ, prop, nq, nv, nu, ns, root, root
           x_climb_target, x_throttle, x_hops_done, x_hops, x_exit_speed, x_later_z0, x_later_rising, mc, mcodes):
     """Runs quiet ticks of a batch (the module docstring), world after world (each its own run:
     a world's ticks in a row keep its MjData in the cache), each until it needs the engine or
-    has run max_ticks; why[k] says where world k stopped: 0 the budget (after a tick), 1 before a
+    has run budget[k] ticks; why[k] says where world k stopped: 0 the budget (after a tick), 1 before a
     tick (not live, or its schedule acts: the engine runs it), 2 after a tick whose rest is the
     engine's (Worlds._post; p_nstep, p_refine, p_wet0 hold what it needs), -1 not started or
     finished. code: the task's per-tick work (0: none, the float; 1: the glide's; 2: the
@@ -280,7 +280,7 @@ def quiet(code, max_ticks, has_progress, integ, prop, nq, nv, nu, ns, root, root
         stage[k] = 0
         done = 0
         while True:
-            if done >= max_ticks:
+            if done >= budget[k]:
                 why[k] = 0
                 break
             if st == 0:

@@ -205,3 +205,23 @@ def test_observers_see_every_tick_of_the_compiled_quiet_ticks(kind):
     assert a == b
     steps = [r[1] for r in a if not isinstance(r[0], str)]
     assert steps == list(range(1, len(steps) + 1)) and len(steps) > 100  # every tick, in order
+
+
+@pytest.mark.parametrize("kind", ["glide", "mission"])
+def test_an_mcap_log_is_the_same_on_the_compiled_quiet_ticks(tmp_path, kind):
+    # the logger says which ticks it samples (ticks_to_next), so the quiet ticks between run
+    # unobserved: every message of the file is what the numpy ticks, seen at every tick, log
+    from mcap.reader import make_reader
+
+    from flyfish_mj.mcap.logger import McapLogger
+
+    p = _params(kind, CASES[kind][0])
+    msgs = []
+    for compiled in (True, False):
+        path = tmp_path / f"{compiled}.mcap"
+        w = engine.Worlds([p], observers=[(McapLogger(path),)])
+        w.compiled_ticks = compiled
+        engine.run_to_end(w)
+        with open(path, "rb") as f:
+            msgs.append([(ch.topic, m.log_time, m.data) for _, ch, m in make_reader(f).iter_messages()])
+    assert len(msgs[0]) > 100 and msgs[0] == msgs[1]
