@@ -257,6 +257,9 @@ class Episodes:
     # scenario keys the task reads from params (the others it sets itself, or no task reads)
     scenario_keys: tuple[str, ...] = ("ground_effect",)
     set_by: dict[str, str] = {"duration": "max_episode_s"}
+    # _after_tick reads only what the engine's numpy part of a tick sets and changes nothing, so
+    # a step's ticks may run on the engine's compiled quiet ticks (Worlds.advance)
+    quiet_after_tick: bool = False
 
     def __init__(self, n: int, *, env_name: str = "FlyfishEnv", params: Params | None = None, ticks_per_step: int = 5,
                  full_state: bool = False, residual: bool = False, render_mode: str | None = None,
@@ -513,17 +516,20 @@ class Episodes:
             for k, i in enumerate(ids):
                 extra[k]["applied_action"] = a[i].astype(np.float32)
         self._command(sel, a)
-        terminated = np.zeros(self.n, bool)
-        active = sel.copy()
-        for _ in range(self.ticks_per_step):
-            active &= ~w.done
-            if not active.any():
-                break
-            w.tick(active)
-            active &= w.ok
-            term = self._after_tick(active)
-            terminated |= term
-            active &= ~term
+        if self.quiet_after_tick:  # the engine's compiled quiet ticks, _after_tick after its numpy ones
+            terminated = w.advance(sel, self.ticks_per_step, self._after_tick)
+        else:
+            terminated = np.zeros(self.n, bool)
+            active = sel.copy()
+            for _ in range(self.ticks_per_step):
+                active &= ~w.done
+                if not active.any():
+                    break
+                w.tick(active)
+                active &= w.ok
+                term = self._after_tick(active)
+                terminated |= term
+                active &= ~term
         self.steps[sel] += 1
         obs, why, finite = self._observe(sel)
         diverged = sel & (~w.ok | ~finite)

@@ -49,6 +49,7 @@ class GlideEpisodes(Episodes):
     set_by = {"duration": "max_episode_s", "discharge_angle": "exit_angle_deg", "speed": "exit_speed",
               "wing_angle": "initial_wing_deg"}
     task_kind = "glide"
+    quiet_after_tick = True  # the glide end: a crossing, set by the engine's numpy part of a tick
 
     def __init__(self, n: int, *, exit_angle_deg=(25.0, 45.0), exit_speed=(9.0, 11.0), initial_wing_deg=90.0,
                  max_episode_s: float = 5.0, **kwargs):

@@ -584,7 +584,7 @@ class Worlds:
         self.quiet_code = quiet_code(task_cls)
         self._reentry_code = self.code_of("re-entry")
         self.q_stage, self.q_why = np.zeros(n, np.int64), np.zeros(n, np.int64)
-        self.q_budget = np.zeros(n, np.int64)
+        self.q_budget, self.q_ran = np.zeros(n, np.int64), np.zeros(n, np.int64)
         self.q_nstep, self.q_refine, self.q_wet0 = np.zeros(n, np.int64), np.zeros(n, bool), np.zeros(n, bool)
         b, z = np.zeros(n, bool), np.zeros(n)
         self._q_dummy_g = (b, z, z)
@@ -875,14 +875,51 @@ class Worlds:
             self._observers[i].step(run)
 
     # -- quiet ticks, compiled (sim/quiet.py) ----------------------------------------------------
-    def quiet_ready(self) -> bool:
-        """Returns True when run_to_end may hand this batch's quiet ticks to sim/quiet.py: the
-        compiled stepper, the task's own schedule, a task whose per-tick work it knows and no
-        external integrator (observers: one tick a call, then theirs)."""
-        return (self.compiled_ticks and self.quiet_code >= 0 and self.kernel == "native" and self.autopilot
-                and self.integrate is None)
+    def quiet_ready(self, schedule: bool = True) -> bool:
+        """Returns True when this batch's quiet ticks may go to sim/quiet.py: the compiled
+        stepper, a task whose per-tick work it knows, no external integrator, and the task's
+        own schedule (schedule False: the caller commands the worlds, advance)."""
+        return (self.compiled_ticks and self.quiet_code >= 0 and self.kernel == "native"
+                and (self.autopilot or not schedule) and self.integrate is None)
 
-    def quiet(self, budget: np.ndarray | None = None) -> int:
+    def advance(self, sel: np.ndarray, ticks: int, stop: Callable[[np.ndarray], np.ndarray] | None = None) -> np.ndarray:
+        """Advances worlds sel (their commands set by the caller: the environments) by up to
+        `ticks` control ticks, each world stopping early where it is done (Worlds.done: its
+        duration, a divergence) or where stop(mask) says after a tick; returns where stop did.
+        stop must read only what the engine's numpy part of a tick sets (an event, a crossing:
+        the glide end) and change nothing: on the compiled quiet ticks it is asked only after
+        those. Observed worlds and the Python kernel take every tick in numpy."""
+        terminated = np.zeros(self.n, bool)
+        if not self.quiet_ready(schedule=False) or self.has_observers[sel].any():
+            active = sel.copy()
+            for _ in range(ticks):
+                active &= ~self.done
+                if not active.any():
+                    break
+                self.tick(active)
+                active &= self.ok
+                if stop is not None:
+                    term = stop(active)
+                    terminated |= term
+                    active &= ~term
+            return terminated
+        remaining = np.where(sel, ticks, 0).astype(np.int64)
+        while remaining.any():
+            self.quiet(remaining, schedule=False)
+            why = self.q_why
+            remaining = np.where(why >= 0, remaining - self.q_ran, 0)
+            post = why == 2
+            if post.any():
+                self._post(post, self.q_nstep, self.q_refine, self.q_wet0.copy())
+                remaining[post & ~self.ok] = 0
+                if stop is not None:
+                    term = stop(post & self.ok)
+                    terminated |= term
+                    remaining[term] = 0
+            remaining[why == 1] = 0
+        return terminated
+
+    def quiet(self, budget: np.ndarray | None = None, schedule: bool = True) -> int:
         """Runs quiet ticks in sim/quiet.py, world after world, each until it needs this engine's
         Python or has run budget[k] ticks (default QUIET_MAX_TICKS); self.q_why says where each stopped (0: the budget, after a
         tick; 1: before a tick, to run its schedule or finish it; 2: after a tick, whose rest is
@@ -906,11 +943,11 @@ class Worlds:
             budget = self.q_budget
             budget[:] = QUIET_MAX_TICKS
         return int(native.stepper().quiet(
-            self.quiet_code, budget, self.progress is not None, self.integ, ix.propeller_act, self.nq,
+            self.quiet_code, budget, schedule, self.progress is not None, self.integ, ix.propeller_act, self.nq,
             self.nv, self.nu, self.ns, ix.root_body, ix.root_dof, ix.root_qpos, ix.wing_qpos[0], ix.wing_qpos[1],
             ix.wing_act[0], ix.wing_act[1], ix.pelvic_act[0], ix.pelvic_act[1], self._reentry_code, _BADQPOS,
             _BADQVEL, _BADQACC, ENTRY_REFINE_S, ENTRY_WINDOW_S, AIR_MARGIN_M, DIVERGENCE_EVERY,
-            self.q_stage, self.q_why, self.q_nstep, self.q_refine, self.q_wet0,
+            self.q_stage, self.q_why, self.q_ran, self.q_nstep, self.q_refine, self.q_wet0,
             self.mp_water, self.mp_air, self.mp_entry, self.dp, self.n_water, self.n_air, self.n_entry,
             self.ctrl, self.fresh, self.seen_t, self.seen_dt, self.seen_q, self.seen_v, self.seen_u, self.watch,
             self.peaks, self.t, self.qpos, self.qvel, self.acc, self.com, self.linvel, self.xpos, self.xmat, self.out,

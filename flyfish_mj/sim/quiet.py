@@ -243,9 +243,9 @@ def _mission_before(k, mc, mcodes, t, phase, phase_t0, xmat, xpos, qvel, root_do
 
 
 @numba.njit(cache=True, nogil=True)
-def quiet(code, budget, has_progress, integ, prop, nq, nv, nu, ns, root, root_dof, q0, w0, w1, wa0, wa1,
+def quiet(code, budget, schedule, has_progress, integ, prop, nq, nv, nu, ns, root, root_dof, q0, w0, w1, wa0, wa1,
           pa0, pa1, reentry_code, bad0, bad1, bad2, refine_s, window_s, margin, div_every,
-          stage, why, p_nstep, p_refine, p_wet0,
+          stage, why, ran, p_nstep, p_refine, p_wet0,
           mp_water, mp_air, mp_entry, dp, n_water, n_air, n_entry,
           ctrl, fresh, seen_t, seen_dt, seen_q, seen_v, seen_u, watch, peaks,
           t, qpos, qvel, acc, com, linvel, xpos, xmat, out, sens, warn, energy,
@@ -262,7 +262,8 @@ def quiet(code, budget, has_progress, integ, prop, nq, nv, nu, ns, root, root_do
     has run budget[k] ticks; why[k] says where world k stopped: 0 the budget (after a tick), 1 before a
     tick (not live, or its schedule acts: the engine runs it), 2 after a tick whose rest is the
     engine's (Worlds._post; p_nstep, p_refine, p_wet0 hold what it needs), -1 not started or
-    finished. code: the task's per-tick work (0: none, the float; 1: the glide's; 2: the
+    finished; ran[k] the ticks it ran. schedule: the task's schedule runs (False: the caller
+    commands the worlds between calls, as the environments do). code: the task's per-tick work (0: none, the float; 1: the glide's; 2: the
     escape's, the glide's with its end at the glide end; 3: the mission's). stage[k] 1: world k
     starts at its tick (the engine has run its schedule); reset to 0. The run_to_end loop's
     order throughout. Returns the ticks run."""
@@ -280,6 +281,7 @@ def quiet(code, budget, has_progress, integ, prop, nq, nv, nu, ns, root, root_do
         stage[k] = 0
         done = 0
         while True:
+            ran[k] = done
             if done >= budget[k]:
                 why[k] = 0
                 break
@@ -288,7 +290,9 @@ def quiet(code, budget, has_progress, integ, prop, nq, nv, nu, ns, root, root_do
                     why[k] = 1
                     break
                 pre = False
-                if code == 3:
+                if not schedule:
+                    pass  # the caller commands the worlds (the environments): no schedule
+                elif code == 3:
                     if _mission_before(k, mc, mcodes, t, phase, phase_t0, xmat, xpos, qvel, root_dof, speed, accel,
                                        wet, wings_dry, apex_now, a_folded, a_pelvic, a_throttle, g_fold_at_apex,
                                        g_fold_time, x_depth, x_hold_z, x_climb_at, x_climb_target, x_throttle,
@@ -337,6 +341,7 @@ def quiet(code, budget, has_progress, integ, prop, nq, nv, nu, ns, root, root_do
             watch[k] = False
             done += 1
             total += 1
+            ran[k] = done
             # -- what needs the engine after it (Worlds._post's rare branches)
             r = False
             counts = np.int64(warn[k, bad0]) + np.int64(warn[k, bad1]) + np.int64(warn[k, bad2])

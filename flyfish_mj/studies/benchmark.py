@@ -420,23 +420,20 @@ def vector_env_speed(params: Params, n_envs: int = VECTOR_ENVS, vec_steps: int =
         why = f"{type(exc).__name__}: {exc}"
     best_v = best_h = math.inf
     # the physics of the timed steps: every tick's steps per world, by model (water, air, entry)
-    counts = [np.zeros((c.w.n, 3), np.int64) for c in vec.cores]
-    for c, cnt in zip(vec.cores, counts):
-        c.w._post = _counting_post(c.w, cnt)
+    counters = [_step_counter(c.w) for c in vec.cores]
     try:
         for r in range(rounds):
             acts = [vec.action_space.sample() for _ in range(vec_steps)]
             if r == 0:
                 starts = [[_copy_data(c.w.designs[i].model, c.w.data[i]) for i in range(c.w.n)] for c in vec.cores]
                 models = [[c.w.designs[i] for i in range(c.w.n)] for c in vec.cores]
-            for cnt in counts:
-                cnt[:] = 0
+            before = [f() for f in counters]
             t0 = time.perf_counter()
             for a in acts:
                 vec.step(a)
             best_v = min(best_v, time.perf_counter() - t0)
             if r == 0:
-                steps = [cnt.copy() for cnt in counts]
+                steps = [f() - b for f, b in zip(counters, before)]
             if hopper is not None:
                 ha = [hopper.action_space.sample() for _ in range(hopper_steps)]
                 t0 = time.perf_counter()
@@ -467,20 +464,23 @@ def vector_env_speed(params: Params, n_envs: int = VECTOR_ENVS, vec_steps: int =
     return out
 
 
-def _counting_post(w, cnt: np.ndarray):
-    """Returns w._post that also adds each tick's steps of every world to cnt (water, air, entry
-    columns): what the vector env's timed steps cost in physics, for _replay_steps."""
-    post = w._post
+def _step_counter(w):
+    """Returns a function giving every world's physics steps so far by model (water, air,
+    entry columns), episodes restarted by the env included (w's per-run counts are kept as a
+    world starts over): what the vector env's timed steps cost in physics, for _replay_steps."""
+    acc = np.zeros((w.n, 3), np.int64)
+    reset = w._reset_world
 
-    def counted(sel, nstep, refine, wet):
-        near = sel & wet & ~refine
-        cnt[near, 0] += nstep[near]
-        air = sel & ~wet & ~refine
-        cnt[air, 1] += nstep[air]
-        cnt[sel & refine, 2] += nstep[sel & refine]
-        return post(sel, nstep, refine, wet)
+    def now(i=slice(None)):
+        water, entry = w.water_steps[i], w.entry_steps[i]
+        return np.stack([water, w.steps[i] - water - entry, entry], axis=-1)
 
-    return counted
+    def counted(i: int) -> None:
+        acc[i] += now(i)
+        reset(i)
+
+    w._reset_world = counted
+    return lambda: acc + now()
 
 
 def _copy_data(model: mujoco.MjModel, data: mujoco.MjData) -> mujoco.MjData:

@@ -127,3 +127,28 @@ def test_bad_actions_are_refused(bad, match):
     with pytest.raises(ValueError, match=match):
         v.step(bad)
     v.close()
+
+
+@pytest.mark.parametrize("env_id", ["flyfish_mj/Glide-v0", "flyfish_mj/Escape-v0"])
+def test_the_compiled_quiet_ticks_step_the_envs_as_the_numpy_ticks(env_id):
+    # an env step's ticks on the engine's compiled quiet ticks (Worlds.advance) or all in numpy:
+    # the same observations, rewards, ends and infos, through episodes' ends and autoresets
+    runs = []
+    for compiled in (True, False):
+        vec = gym.make_vec(env_id, num_envs=6, vectorization_mode="vector_entry_point", ticks_per_step=5)
+        vec.action_space.seed(3)
+        out = [vec.reset(seed=11)]
+        for c in vec.unwrapped.cores:
+            c.w.compiled_ticks = compiled
+        for _ in range(120):
+            out.append(vec.step(vec.action_space.sample()))
+        vec.close()
+        runs.append(out)
+    ends = 0
+    for k, (a, b) in enumerate(zip(*runs)):
+        for x, y in zip(a[:-1], b[:-1]):
+            np.testing.assert_array_equal(x, y, err_msg=f"step {k}")
+        _same_info(a[-1], b[-1], f"step {k}")
+        if k:
+            ends += int(np.sum(a[2] | a[3]))
+    assert ends >= 3  # episodes ended (and restarted) within the steps compared
