@@ -133,15 +133,13 @@ class EscapeEpisodes(GlideEpisodes):
 
     def _start_task(self, sel: np.ndarray):
         w = self.w
-        pending = sel.copy()
-        while pending.any():  # the open-loop glide to the apex
-            late = pending & w.done
-            if late.any():
-                i = int(np.flatnonzero(late)[0])
-                raise RuntimeError(f"the glide from {self.start[i]['exit_angle_deg']:g} deg reached no apex "
-                                   f"within {self.max_episode_s:g} s")
-            w.tick(pending)
-            pending &= ~w.apex_now
+        # the open-loop glide to the apex (a crossing: the engine's numpy part of a tick sets apex_now)
+        at_apex = w.advance(sel, 1 << 40, lambda m: m & w.apex_now)
+        late = sel & ~at_apex
+        if late.any():
+            i = int(np.flatnonzero(late)[0])
+            raise RuntimeError(f"the glide from {self.start[i]['exit_angle_deg']:g} deg reached no apex "
+                               f"within {self.max_episode_s:g} s")
         met = w.task.met
         for i in np.flatnonzero(sel):
             self.origin[i] = met.apex_xy[i]
