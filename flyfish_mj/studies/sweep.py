@@ -155,8 +155,8 @@ def run_sweep(plan: Plan, workers: int = 1, backend: str = "local", address: str
         lock = _lock(out)
         _prepare_out(plan, force)
         runs.mkdir(exist_ok=True)
-        for stale in list(runs.glob(".*.part")) + list(out.glob(".*.part")):
-            stale.unlink(missing_ok=True)  # temp files of a killed sweep (we hold the lock)
+        for stale in [p for d in (runs, out) for pat in (".*.part", ".*.probe") for p in d.glob(pat)]:
+            stale.unlink(missing_ok=True)  # temp files of a killed sweep: writes, writability probes (we hold the lock)
         records: dict[str, dict[str, Any]] = {}
         for h in plan.first:
             rec = load_run(plan, h)
