@@ -79,10 +79,17 @@ MODEL_CACHE = 32  # compiled designs kept per process
 _SLAM = bd.VECTOR_OFFSET["slam_force"]
 _WATER_VECTORS = tuple(bd.VECTOR_OFFSET[n] for n in ("buoyancy", "hydro_force", "added_mass_force", "slam_force"))
 _INTEGRATORS = {int(mujoco.mjtIntegrator.mjINT_RK4): 1, int(mujoco.mjtIntegrator.mjINT_EULER): 2}
-QUIET_MAX_TICKS = 1000  # ticks per call of the compiled quiet ticks at most (signals are seen between calls)
+# ticks one call of the compiled quiet ticks runs at most, over all its worlds (a signal such as
+# Ctrl-C is seen between calls: ~0.1 s of glides); each world gets its share, at least 8
+QUIET_MAX_TICKS = 4000
 # the tasks' per-tick work the compiled quiet ticks know (Task.quiet): sim/quiet.py's codes
 QUIET_CODES = {"none": 0, "glide": 1, "escape": 2, "mission": 3}
 _QUIET_METHODS = ("before_tick", "ends", "after_tick")
+
+
+def quiet_share(n: int) -> int:
+    """Returns the quiet ticks a world of a batch of n may run in one call (QUIET_MAX_TICKS shared)."""
+    return max(8, QUIET_MAX_TICKS // max(1, n))
 
 
 def quiet_code(task_cls) -> int:
@@ -904,8 +911,9 @@ class Worlds:
                     active &= ~term
             return terminated
         remaining = np.where(sel, ticks, 0).astype(np.int64)
+        share = quiet_share(self.n)
         while remaining.any():
-            self.quiet(remaining, schedule=False)
+            self.quiet(np.minimum(remaining, share), schedule=False)
             why = self.q_why
             remaining = np.where(why >= 0, remaining - self.q_ran, 0)
             post = why == 2
@@ -921,9 +929,9 @@ class Worlds:
 
     def quiet(self, budget: np.ndarray | None = None, schedule: bool = True) -> int:
         """Runs quiet ticks in sim/quiet.py, world after world, each until it needs this engine's
-        Python or has run budget[k] ticks (default QUIET_MAX_TICKS); self.q_why says where each stopped (0: the budget, after a
-        tick; 1: before a tick, to run its schedule or finish it; 2: after a tick, whose rest is
-        _post's; -1: not started or finished). Worlds with self.q_stage 1 start at their tick.
+        Python or has run budget[k] ticks (default: quiet_share); self.q_why says where each
+        stopped (0: the budget, after a tick; 1: before a tick, to run its schedule or finish it;
+        2: after a tick, whose rest is _post's; -1: not started or finished). Worlds with self.q_stage 1 start at their tick.
         Returns the ticks run."""
         ix, a, task = self.ix, self.act, self.task
         met = getattr(task, "met", None)
@@ -941,7 +949,7 @@ class Worlds:
             x = self._q_dummy_x
         if budget is None:
             budget = self.q_budget
-            budget[:] = QUIET_MAX_TICKS
+            budget[:] = quiet_share(self.n)
         return int(native.stepper().quiet(
             self.quiet_code, budget, schedule, self.progress is not None, self.integ, ix.propeller_act, self.nq,
             self.nv, self.nu, self.ns, ix.root_body, ix.root_dof, ix.root_qpos, ix.wing_qpos[0], ix.wing_qpos[1],
@@ -1347,7 +1355,7 @@ def run_to_end(w: Worlds, progress: Callable[[int], None] | None = None) -> list
             budget = None
             if observed:
                 budget = w.q_budget
-                budget[:] = QUIET_MAX_TICKS
+                budget[:] = quiet_share(w.n)
                 for i in np.flatnonzero(w.has_observers & ~w.finished):
                     budget[i] = w._observers[i].ticks_to_next(int(w.ticks[i]), w.events[i])
             w.quiet(budget)
