@@ -31,7 +31,7 @@ from .geometry import opening_index
 from ._kernel import inline, kernel
 from .vec3 import madd6
 from .layout import (C_AM_R, C_AM_X, C_BEM_DA, C_HULL_DA, C_HULL_V, C_AM_Y, C_AM_Z, C_FIN_OFF, C_HULL_H, C_HULL_W, C_HULL_ZA,
-                     C_N_STRIPS, C_RHO_WATER, C_STRIP_OFF, C_WAGNER_N, C_WAGNER_OFF,
+                     C_N_STRIPS, C_RHO_WATER, C_STRIP_OFF, C_WAGNER_N, C_WAGNER_NC, C_WAGNER_OFF,
                      C_WAGNER_STEP, FN_AMC, FN_AMD, FN_AMS, FN_AVOL, FN_C, FN_COLS, N_FIXED_FINS, WING_GRID,
                      O_AM_F, O_AM_M, O_MA, O_SLAM_F, O_SLAM_M, O_SLAM_P, PT_A, PT_COLS, PT_ET, PT_ETA,
                      PT_EX, PT_EY, ST_COLS, ST_G, ST_G2, ST_V, ST_WY, ST_WZ, ST_X, W_MA, W_MA_CHOL,
@@ -95,10 +95,29 @@ def immersion_factor(C, zeta):
 
 
 @kernel
-def wagner_half_width_rate(C, zeta):
-    """Returns d c_hat / d zeta_hat of the Wagner wetted half-width (0 past the Wagner phase)."""
+def entry_kappa(C, zeta):
+    """Returns kappa(zeta): the Modified Logvinovich Model's share of the momentum-form entry load
+    (added_mass.entry_tables: the table after phi's, same grid), held at its last value past it."""
     off = int(C[C_WAGNER_OFF])
     n = int(C[C_WAGNER_N])
+    step = C[C_WAGNER_STEP]
+    k = off + n
+    x = zeta / step
+    if x <= 0.0:
+        return C[k]
+    if x >= n - 1:
+        return C[k + n - 1]
+    i = int(x)
+    f = x - i
+    return C[k + i] + f * (C[k + i + 1] - C[k + i])
+
+
+@kernel
+def wagner_half_width_rate(C, zeta):
+    """Returns d c_hat / d zeta_hat of the Wagner wetted half-width (0 past the Wagner phase: past
+    the chine, where a knuckled section's table goes on with its fictitious-body continuation)."""
+    off = int(C[C_WAGNER_OFF])
+    n = int(C[C_WAGNER_NC])
     step = C[C_WAGNER_STEP]
     if zeta <= 0.0 or zeta >= (n - 1) * step:
         return 0.0
@@ -269,7 +288,8 @@ def hull_added_mass(C, W, R, v_world, nu, sw):
             gmx -= za * gb
             gmy += za * ga - x * gc
             gmz += x * gb
-        if rate > 0.0:  # entering: the momentum-form load d(M_A nu)/dt acts
+        if rate > 0.0:  # entering: the momentum-form load d(M_A nu)/dt acts, times MLM's share kappa
+            rate *= entry_kappa(C, zeta)
             ya = rate * C[base + ST_WY] * am_y * g2
             zb = rate * C[base + ST_WZ] * am_z * g2
             ta0 += ya
@@ -494,6 +514,14 @@ def added_mass_loads(C, W, pos, R, v_world, nu, wings, wing_rates, surface_z, O,
 
 # --- constants (built once per run, not per step) --------------------------------------------
 WAGNER_POINTS = 1001  # grid of the Wagner immersion table over 0 <= zeta <= its end
+KAPPA_THETA = 2001  # angle grid of the MLM pressure integral per table node (trapezoid)
+# kappa's floor, from energy: the kernel keeps Wagner's added mass m as the inertia, so a section
+# entering at speed V under the load kappa m_dot V changes body + fluid kinetic energy
+# 1/2 (M + m) V^2 at the rate (1/2 - kappa) m_dot V^2: below 1/2 the water would give energy back
+# that no work put in (1/2 is the Lagrangian's reversible load; 1, Wagner's, loses 1/2 m_dot V^2 to
+# the jets). MLM's own force falls below it on the ellipse (zeta > 0.19 at H/W 1.51) only because
+# MLM's own added mass is smaller than Wagner's there (docs/physics.md, Added mass).
+KAPPA_MIN = 0.5
 
 
 def wagner_phi_table(profile, points: int = WAGNER_POINTS, quad: int = 400):
@@ -523,8 +551,127 @@ def _wagner_phi_table(profile, points: int, quad: int) -> tuple[tuple[float, ...
     return tuple(float(v) for v in 0.5 * c_of * c_of), z_end / (points - 1)
 
 
+def entry_tables(profile, aspect: float, slope=None, knuckle: bool = False, points: int = WAGNER_POINTS,
+                 quad: int = 400) -> tuple[list[float], list[float], float, int]:
+    """Returns (phi, kappa, zeta step, n_chine): the section's entry tables on one uniform grid of
+    normalised penetration zeta, as the kernel reads them (C_WAGNER_OFF: phi, then kappa).
+
+    phi: Wagner's immersion factor c_hat^2 / 2 (wagner_phi_table) up to row n_chine - 1, where the
+    wetted half-width c reaches the half-width (the chine). kappa: the Modified Logvinovich Model's
+    velocity force over Wagner's at the same c and c_dot (Korobkin 2004; mlm_kappa): the share of the
+    momentum-form entry load the kernel applies. aspect: the section's vertical over horizontal
+    half-extent H/W (kappa depends on it through f'^2; phi does not). slope(x_hat): profile'
+    (default: central differences of profile).
+
+    knuckle: the section ends in a knuckle at x_hat = 1 (a chine): past it the table goes on with
+    the fictitious-body continuation of Tassin, Korobkin & Cooker 2014: the body continued along its
+    tangent at the knuckle, c growing by Wagner's condition on that continued body, the flat-plate
+    added mass and the MLM pressure integrated over the real body |x_hat| <= 1 only; the table ends
+    where phi reaches the deep value 1 (the kernel holds it there). Without: the table ends at the
+    chine (n_chine = its length) and immersion_factor's continuation takes over. kappa is floored at
+    KAPPA_MIN (energy, see there) and held at its last value past the table's end (entry_kappa).
+    Kept per process (lru_cache): built once per profile and aspect (~0.5 s)."""
+    phi, kap, step, nc = _entry_tables(profile, float(aspect), slope, bool(knuckle), points, quad)
+    return list(phi), list(kap), step, nc
+
+
+def _slope_of(profile, slope):
+    import numpy as np
+
+    if slope is not None:
+        return slope
+
+    def num(x):
+        x = np.asarray(x, float)
+        e = 1e-6
+        lo, hi = np.clip(x - e, 0.0, None), x + e
+        return (profile(hi) - profile(lo)) / (hi - lo)
+    return num
+
+
+def mlm_kappa(c_hat, dc_dzeta, aspect: float, slope, real_end: float = 1.0, nth: int = KAPPA_THETA):
+    """Returns kappa = F_MLM / F_Wagner (numpy array over the nodes): the velocity part of the Modified
+    Logvinovich Model's force (Korobkin 2004, EJAM 15: the flat-plate potential Taylor-expanded onto
+    the body, Bernoulli in full with the body condition) over Wagner's flat-plate one, both integrated
+    over the wetted body |x| <= min(c, real_end) and at the same c, c_dot:
+    p_v / (rho V^2) = (c dc/dh) / s - 1/2 - x^2 / (2 s^2 (1 + f'^2)), s = sqrt(c^2 - x^2), kept where
+    positive; Wagner's p / (rho V^2) = (c dc/dh) / s. In units of the section (x = W x_hat,
+    h = H zeta): c dc/dh = W c_hat dc_hat/dzeta / aspect, f' = aspect profile'(x_hat); with
+    x_hat = c_hat sin(theta) both integrands are finite."""
+    import numpy as np
+
+    c = np.asarray(c_hat, float)[:, None]
+    cq = np.asarray(dc_dzeta, float)[:, None] / aspect * c  # W c dc/dh in units of W^2
+    tm = np.arcsin(np.minimum(1.0, real_end / np.maximum(c, 1e-300)))
+    th = tm * np.linspace(0.0, 1.0, nth)[None, :] * (1.0 - 1e-12)
+    x = c * np.sin(th)
+    cs = np.cos(th)
+    fp = aspect * slope(np.clip(x, 0.0, real_end))
+    g = np.maximum(cq - 0.5 * c * cs - 0.5 * c * np.sin(th) ** 2 / (cs * (1.0 + fp * fp)), 0.0)
+    mlm = np.trapezoid(g, th, axis=1)
+    wag = cq[:, 0] * tm[:, 0]
+    return np.where(wag > 0.0, mlm / np.where(wag > 0.0, wag, 1.0), 1.0)
+
+
+@functools.lru_cache(maxsize=16)
+def _entry_tables(profile, aspect, slope, knuckle, points, quad):
+    import numpy as np
+
+    fs = _slope_of(profile, slope)
+    phi_w, step = _wagner_phi_table(profile, points, quad)
+    t = (np.arange(quad) + 0.5) * (0.5 * math.pi / quad)
+    st = np.sin(t)
+    w = 0.5 * math.pi / quad
+    c_w = np.sqrt(2.0 * np.asarray(phi_w))
+    # d zeta / d c_hat from Wagner's condition: (2/pi) int f'(c sin t) sin t dt
+    dz = np.array([np.sum(fs(np.clip(ci * st, 0.0, 1.0)) * st) * w for ci in c_w]) / (0.5 * math.pi)
+    dc = np.where(dz > 0.0, 1.0 / np.maximum(dz, 1e-300), 0.0)
+    c_n, dc_n, phi = list(c_w), list(dc), list(phi_w)
+    nc = len(phi)
+    if knuckle:
+        f1 = float(profile(np.array([1.0]))[0])
+        s1 = float(fs(np.array([1.0]))[0])
+
+        def cont(x):  # the body continued along its tangent past the knuckle
+            return np.where(x <= 1.0, profile(np.minimum(x, 1.0)), f1 + s1 * (x - 1.0))
+
+        def cont_s(x):
+            return np.where(x <= 1.0, fs(np.minimum(x, 1.0)), s1)
+
+        cc = np.linspace(1.0, 4.0, 6001)
+        zc = np.array([np.sum(cont(ci * st)) * w for ci in cc]) / (0.5 * math.pi)
+        k = nc
+        while True:
+            z = k * step
+            if z > zc[-1]:
+                raise ValueError("the continued body's table did not reach the deep value")
+            ci = float(np.interp(z, zc, cc))
+            # the flat-plate added mass over the real body: (2/pi) int_0^1 sqrt(c^2 - x^2) dx
+            p = (math.sqrt(ci * ci - 1.0) + ci * ci * math.asin(1.0 / ci)) / math.pi
+            dzc = float(np.sum(cont_s(ci * st) * st) * w) / (0.5 * math.pi)
+            c_n.append(ci)
+            dc_n.append(1.0 / dzc)
+            if p >= 1.0:
+                phi.append(1.0)
+                break
+            phi.append(p)
+            k += 1
+    kap = mlm_kappa(np.array(c_n), np.array(dc_n), aspect, fs)
+    kap[0] = kap[1]  # (c = 0: the limit, the first cell's value)
+    kap = np.maximum(kap, KAPPA_MIN)
+    return tuple(float(v) for v in phi), tuple(float(v) for v in kap), step, nc
+
+
 def ellipse_profile(x):
     """Returns the bottom of the unit ellipse above its keel, 1 - sqrt(1 - x^2) (numpy)."""
     import numpy as np
 
     return 1.0 - np.sqrt(np.clip(1.0 - x * x, 0.0, None))
+
+
+def ellipse_slope(x):
+    """Returns the slope of ellipse_profile, x / sqrt(1 - x^2) (numpy; large at x = 1)."""
+    import numpy as np
+
+    x = np.asarray(x, float)
+    return x / np.sqrt(np.clip(1.0 - x * x, 1e-18, None))

@@ -30,13 +30,23 @@ from .loads import RobotConstants
 N_STRIPS = 40  # hull strips (buoyancy's accuracy for n = 40: docs/physics.md)
 
 
-def wagner_block(C: list[float], profile=added_mass.ellipse_profile) -> None:
-    """Appends Wagner's immersion table of a section profile (added_mass.wagner_phi_table)."""
-    phi, step = added_mass.wagner_phi_table(profile)
+def wagner_block(C: list[float], profile=added_mass.ellipse_profile, slope=None, knuckle: bool = False,
+                 aspect: float | None = None) -> None:
+    """Appends a section profile's entry tables (added_mass.entry_tables: Wagner's immersion factor
+    phi, then the MLM share kappa) for the section aspect H/W (default the hull's C_HULL_H / C_HULL_W,
+    1 where no hull is written yet); slope: the profile's (default: the ellipse's for the ellipse,
+    else central differences)."""
+    if slope is None and profile is added_mass.ellipse_profile:
+        slope = added_mass.ellipse_slope
+    if aspect is None:
+        aspect = C[L.C_HULL_H] / C[L.C_HULL_W] if C[L.C_HULL_W] > 0.0 else 1.0
+    phi, kap, step, nc = added_mass.entry_tables(profile, aspect, slope, knuckle)
     C[L.C_WAGNER_OFF] = len(C)
     C[L.C_WAGNER_N] = len(phi)
     C[L.C_WAGNER_STEP] = step
+    C[L.C_WAGNER_NC] = nc
     C.extend(phi)
+    C.extend(kap)
 
 
 def wave_block(C: list[float], params) -> None:

@@ -228,7 +228,8 @@ CONST = Layout("C", [
     ("C_WINGFIN_OFF", 1, "id", "offset of the wing fin rows: two sides x (WING_GRID + 1) openings"),
     ("C_WAGNER_OFF", 1, "id", "offset of Wagner's immersion table"),
     ("C_WAGNER_N", 1, "count", "its rows"),
-    ("C_WAGNER_STEP", 1, "-", "its grid step"),
+    ("C_WAGNER_STEP", 1, "-", "its grid step (then kappa, the MLM share of the entry load: C_WAGNER_N more rows)"),
+    ("C_WAGNER_NC", 1, "count", "its rows up to the chine (where Wagner's c reaches the half-width); after them a knuckled section's continued body"),
     # waves (physics/waves.py): the component table, bounds over the whole sea, the log-profile
     # wind over the sea (waves.WI_* layout), the pressure port
     ("C_WAVE_OFF", 1, "id", "offset of the wave component table (0: still water)"),

@@ -232,6 +232,13 @@ def body_constants(C_robot, strips: HullStrips, length: float, *, rho: float, cr
     C.extend(rest)
     C[L.C_N_TOTAL] = len(C)
     C = [float(v) for v in C]
+    # the MLM share kappa depends on the section's aspect: the new body's, on the robot's ellipse table
+    if C[L.C_WAGNER_OFF] > 0.0 and int(C[L.C_WAGNER_NC]) == int(C[L.C_WAGNER_N]):
+        from ..physics import added_mass as am
+        phi, kap, _, _ = am.entry_tables(am.ellipse_profile, C[L.C_HULL_H] / C[L.C_HULL_W], am.ellipse_slope)
+        w0, n = int(C[L.C_WAGNER_OFF]), int(C[L.C_WAGNER_N])
+        if len(kap) == n:
+            C[w0 + n:w0 + 2 * n] = kap
     if bare:
         nfin = L.N_FIXED_FINS + 2 * (L.WING_GRID + 1)
         f0 = int(C[L.C_FIN_OFF])
@@ -250,16 +257,21 @@ def body_constants(C_robot, strips: HullStrips, length: float, *, rho: float, cr
     return C
 
 
-def with_wagner_table(C, phi, step: float) -> list[float]:
-    """Returns a copy of C whose Wagner immersion table (the last table, added_mass.wagner_phi_table's
-    output) is phi with grid step `step`."""
+def with_wagner_table(C, phi, step: float, kappa=None, n_chine: int | None = None) -> list[float]:
+    """Returns a copy of C whose entry tables (the last table: added_mass.entry_tables' phi, then
+    kappa) are phi and kappa (default: 1, Wagner's load) with grid step `step`, the first n_chine
+    rows (default: all) up to the chine."""
     C = [float(v) for v in C]
     off = int(C[L.C_WAGNER_OFF])
-    if off + int(C[L.C_WAGNER_N]) != len(C):
-        raise ValueError("expected Wagner's table to be the last table of C (build_constants' order)")
-    C = C[:off] + [float(v) for v in phi]
+    if off + 2 * int(C[L.C_WAGNER_N]) != len(C):
+        raise ValueError("expected the entry tables to be the last table of C (build_constants' order)")
+    kappa = [1.0] * len(phi) if kappa is None else kappa
+    if len(kappa) != len(phi):
+        raise ValueError("phi and kappa must have one row per grid node each")
+    C = C[:off] + [float(v) for v in phi] + [float(v) for v in kappa]
     C[L.C_WAGNER_N] = float(len(phi))
     C[L.C_WAGNER_STEP] = float(step)
+    C[L.C_WAGNER_NC] = float(len(phi) if n_chine is None else n_chine)
     C[L.C_N_TOTAL] = float(len(C))
     return C
 

@@ -38,7 +38,7 @@ from ..physics import breakdown
 from ..physics import geometry as geo
 from ..physics import ground_effect as ge
 from ..physics import layout as L
-from ..physics.added_mass import N_TRI, add_plate_at, wagner_phi_table
+from ..physics.added_mass import N_TRI, add_plate_at, entry_tables
 from ..physics.fins import fin_row, make_fin, make_wing_fin, plate_added_mass_coefficient
 from ..physics.hull import hull_wetted_area, lamb_coefficients, make_hull_strips
 from ..physics.hydrodynamics import ittc57_friction
@@ -267,29 +267,30 @@ def wedge_profile(x):
     return np.asarray(x, float)
 
 
-_WEDGE_TABLE: tuple[list[float], float] | None = None
+def wedge_slope(x):
+    """Returns the wedge profile's slope, 1 (in chine heights per half-breadth)."""
+    return np.ones_like(np.asarray(x, float))
 
 
 def wedge_body(deadrise_deg: float, breadth: float, rho: float, length: float | None = None) -> tuple[list[float], float]:
     """Returns (C, chine height H m) of a long prism of wedge sections in the hull's place: the
-    hull block of a constant section W = breadth/2, H = W tan(beta), and the Wagner table the builder
-    makes from the wedge profile (added_mass.wagner_phi_table) in place of the ellipse's. Viscous
-    hydrodynamics off (the theories are potential flow)."""
-    global _WEDGE_TABLE
-    if _WEDGE_TABLE is None:
-        _WEDGE_TABLE = wagner_phi_table(wedge_profile)
+    hull block of a constant section W = breadth/2, H = W tan(beta), and the entry tables the builder
+    makes from the wedge profile (added_mass.entry_tables: Wagner's phi and MLM's kappa for the aspect
+    H/W = tan(beta), continued past the knuckles on the tangent body) in place of the ellipse's.
+    Viscous hydrodynamics off (the theories are potential flow)."""
     w = 0.5 * breadth
     h = w * math.tan(math.radians(deadrise_deg))
     length = WEDGE_LENGTH_OVER_BREADTH * breadth if length is None else length
     C = body(bodies.body_strips(bodies.prism_profile, length, w, h, WEDGE_STRIPS), length, rho)
-    C = bodies.with_wagner_table(C, *_WEDGE_TABLE)
+    phi, kap, step, nc = entry_tables(wedge_profile, h / w, wedge_slope, knuckle=True)
+    C = bodies.with_wagner_table(C, phi, step, kap, nc)
     C[L.C_HYDRO_ON] = 0.0
     return C, h
 
 
 def wagner_end(C: list[float]) -> float:
-    """Returns the normalised penetration where the Wagner table ends (the chine wets)."""
-    return (int(C[L.C_WAGNER_N]) - 1) * C[L.C_WAGNER_STEP]
+    """Returns the normalised penetration where the Wagner phase ends (the chine wets)."""
+    return (int(C[L.C_WAGNER_NC]) - 1) * C[L.C_WAGNER_STEP]
 
 
 def wedge_cp_samples(deadrise_deg: float, samples: int = WEDGE_SAMPLES) -> np.ndarray:
