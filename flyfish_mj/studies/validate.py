@@ -302,8 +302,18 @@ def wedge_cp_samples(deadrise_deg: float, samples: int = WEDGE_SAMPLES) -> np.nd
     return np.array([evaluate(C, h * (1.0 - z), (0.0, 0.0, -1.0))[L.O_SLAM_P] / rho for z in zs])
 
 
+def rig_plate_ratio(c: float, rig_length: float) -> float:
+    """Returns the 3-D over 2-D added mass of a wetted rectangle rig_length x 2c: DNV's rectangular-plate
+    coefficient C_A(long / short) (fins.plate_added_mass_coefficient, DNV-RP-H103 Table A-2; C_A -> 1
+    for an infinitely long strip). Water entry of a flat plate (phi = 0 on the free surface) has half
+    the plate's infinite-fluid added mass in 3-D as in 2-D, so the ratio carries over."""
+    two_c = max(2.0 * c, 1e-12)
+    return plate_added_mass_coefficient(max(rig_length, two_c) / min(rig_length, two_c))
+
+
 def wedge_drop(deadrise_deg: float, breadth: float, mass_per_m: float, v0: float, *, rho: float = 1000.0,
-               gravity: float = GRAVITY, t_end: float | None = None, steps: int = 2000) -> dict[str, np.ndarray]:
+               gravity: float = GRAVITY, t_end: float | None = None, steps: int = 2000,
+               rig_length: float | None = None) -> dict[str, np.ndarray]:
     """Returns the time histories of a wedge section (deadrise, breadth m, drop mass per metre kg/m)
     falling keel first into still water, t = 0 at keel contact with downward speed v0: the heave
     equation MuJoCo integrates, (M + M_A33) dw/dt = -M g + F_slam, with M_A33 (O_MA) and the
@@ -312,16 +322,40 @@ def wedge_drop(deadrise_deg: float, breadth: float, mass_per_m: float, v0: float
     t_end: default the model's chine-wetting time x 1.2. Keys: t, z (penetration), v (downward
     speed), force (the water's vertical force per metre, up, N/m: the entry load plus the added
     mass's -M_A33 dw/dt, d(m_a V)/dt in all; what a force gauge on the section reads), m_a (kg/m),
-    chine_height, z_chine."""
+    r (the 3-D factor), chine_height, z_chine.
+
+    rig_length (m): the drop is a rig of that length, not a 2-D section: its added mass is the
+    section's times r = rig_plate_ratio(c, rig_length) of the wetted rectangle (c: Wagner's half width,
+    held at the half beam past the chine) and its entry load is the momentum form of that,
+    r F_slam + (dr/dt) m_a V; the mass per metre stays mass_per_m."""
+    from ..physics import added_mass as am
+
     C, h = wedge_body(deadrise_deg, breadth, rho)
     length = WEDGE_LENGTH_OVER_BREADTH * breadth
     mass = mass_per_m * length
     z_chine = wagner_end(C) * h
+    w = 0.5 * breadth
+
+    def three_d(pen, v):
+        if rig_length is None or pen <= 0.0:
+            return 1.0, 0.0
+        zeta = pen / h
+        if zeta < wagner_end(C):  # Wagner's c = W sqrt(2 phi), c_dot = W dc_hat/dzeta zeta_dot
+            c = w * math.sqrt(2.0 * am.immersion_factor(C, zeta)[0])
+            cdot = w * am.wagner_half_width_rate(C, zeta) * v / h
+        else:
+            c, cdot = w, 0.0
+        e = 1e-6 * w
+        r = rig_plate_ratio(c, rig_length)
+        drdc = (rig_plate_ratio(c + e, rig_length) - rig_plate_ratio(max(c - e, 0.0), rig_length)) / (c + e - max(c - e, 0.0))
+        return r, drdc * cdot
 
     def rhs(pen, v):
         O = evaluate(C, h - pen, (0.0, 0.0, -v))
-        m = O[L.O_MA + 5]
-        f = O[L.O_SLAM_F + 2] + O[L.O_AM_F + 2]
+        r, rdot = three_d(pen, v)
+        m2 = O[L.O_MA + 5]
+        m = r * m2
+        f = r * (O[L.O_SLAM_F + 2] + O[L.O_AM_F + 2]) + rdot * m2 * v
         dv = (mass * gravity - f) / (mass + m)
         # the water's whole force on the section, up: the entry load and the added-mass inertia -M_A33 dw/dt
         return v, dv, m, f + m * dv
@@ -344,7 +378,7 @@ def wedge_drop(deadrise_deg: float, breadth: float, mass_per_m: float, v0: float
         z += dt / 6.0 * (k1z + 2 * k2z + 2 * k3z + k4z)
         v += dt / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
     return {"t": ts, "z": z_, "v": v_, "force": f_ / length, "m_a": m_ / length, "chine_height": h,
-            "z_chine": z_chine}
+            "z_chine": z_chine, "r": np.array([three_d(p, 1.0)[0] for p in z_])}
 
 
 def von_karman_wagner(t: np.ndarray, deadrise_deg: float, mass_per_m: float, v0: float,
@@ -442,11 +476,12 @@ def _zhao_series(name: str) -> tuple[np.ndarray, np.ndarray]:
     return np.array([r[1] for r in rows]), np.array([r[2] for r in rows])
 
 
-def _zhao_drop(gravity: float = GRAVITY) -> dict[str, Any]:
-    """Returns wedge_drop of the Zhao et al. rig (30°, its mass per metre of rig length) to 25 ms."""
+def _zhao_drop(gravity: float = GRAVITY, three_d: bool = True) -> dict[str, Any]:
+    """Returns wedge_drop of the Zhao et al. rig (30°, its mass per metre of rig length) to 25 ms: the
+    1.0 m rig in 3-D (rig_plate_ratio) or, three_d=False, its section in 2-D."""
     z = ZHAO
     return wedge_drop(z["deadrise_deg"], z["breadth"], z["mass"] / z["rig_length"], z["v0"], rho=z["rho"],
-                      gravity=gravity, t_end=0.025, steps=2500)
+                      gravity=gravity, t_end=0.025, steps=2500, rig_length=z["rig_length"] if three_d else None)
 
 
 def _wedge_drops(checks: list[dict[str, Any]]) -> dict[str, Any]:
@@ -504,67 +539,78 @@ def _wedge_drops(checks: list[dict[str, Any]]) -> dict[str, Any]:
 WEDGE_DROP_TOLERANCE = 0.10  # the case's bound on the drop velocity, 2.5-25 ms
 
 
-def retired_continuation(p0: float, hm0: float, s):
-    """Returns the cubic Hermite the immersion factor used past the Wagner table before the monotone
-    continuation replaced it (value p0 and h x slope hm0 at s = 0, 1 with zero slope at s = 1): for
-    the figure and the record only; it overshoots where hm0 > 3 (1 - p0)."""
-    s = np.asarray(s, float)
-    return (2 * s ** 3 - 3 * s ** 2 + 1) * p0 + (s ** 3 - 2 * s ** 2 + s) * hm0 + (3 * s ** 2 - 2 * s ** 3)
+def _integrated_force_velocity(t_out, tf, ff, per_m: float, mass_per_m: float, v0: float) -> np.ndarray:
+    """Returns V(t_out) of a drop under a given section force (tf s, ff N on a section of per_m m):
+    V = V0 + g t - int F / (per_m M) dt (trapezoid on a 10 us grid): what that force would do to the
+    rig if every metre of it carried it (2-D)."""
+    ft = np.linspace(0.0, float(t_out[-1]), 2501)
+    f = np.interp(ft, tf, ff) / per_m
+    v = v0 + GRAVITY * ft - np.concatenate([[0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(ft))]) / mass_per_m
+    return np.interp(t_out, ft, v)
 
 
 def case_wedge_drop() -> dict[str, Any]:
     """Returns the case: the 30 deg wedge of Zhao et al. 1996 dropped at 6.15 m/s, its velocity
-    2.5-25 ms against the measured one, through the chine wetting (the immersion factor's
-    continuation past the Wagner table); with what bounds the model's error (ungraded)."""
+    2.5-25 ms against the measured one, through the chine wetting: the kernel's entry load (MLM share
+    kappa of the momentum form; past the knuckles the tangent fictitious-body continuation) on the
+    1.0 m x 0.5 m rig with its 3-D factor (rig_plate_ratio), graded; the 2-D section beside it."""
     from ..physics import added_mass as am
     from .validate_common import _table
 
     z = ZHAO
     m_per_m = z["mass"] / z["rig_length"]
-    rig = _zhao_drop()
+    rig, sec2 = _zhao_drop(), _zhao_drop(three_d=False)
     zd = read_data("zhao1996_wedge_drop_digitised.csv")
     tv, vm = _zhao_series("velocity_meas_m_s")
     tf, fm = _zhao_series("force_meas_N")
+    tn, fn = _zhao_series("force_nonlinear_N")
     graded = tv >= 0.0025 - 1e-12
-    t, v, m_a = rig["t"], rig["v"], rig["m_a"]
+    t, v = rig["t"], rig["v"]
     wag = rig["z"] < rig["z_chine"]
-    i_c = int(np.nonzero(wag)[0][-1])  # the last step before the chine wets
-    t_c, v_c, m_c = float(t[i_c]), float(v[i_c]), float(m_a[i_c])
-    # bound: the added mass frozen at its chine value once the chine wets (the flow leaving the knuckles):
-    # then only gravity acts, dV/dt = M g / (M + m_c)
-    v_frozen = np.where(t <= t_c, v, v_c + m_per_m * GRAVITY / (m_per_m + m_c) * (t - t_c))
-    f_sec = rig["force"] * z["section_length"]
+    t_c = float(t[int(np.nonzero(wag)[0][-1])])  # the last step before the chine wets
+    f_sec, f_sec2 = rig["force"] * z["section_length"], sec2["force"] * z["section_length"]
+    v_meas_f = _integrated_force_velocity(tv[graded], tf, fm, z["section_length"], m_per_m, z["v0"])
+    v_nl_f = _integrated_force_velocity(tv[graded], tn, fn, z["section_length"], m_per_m, z["v0"])
     pts = []
-    for tt, vv in zip(tv[graded], vm[graded]):
-        pts.append({"t_s": float(tt), "v_meas_m_s": float(vv), "v_model_m_s": float(np.interp(tt, t, v)),
-                    "v_frozen_m_s": float(np.interp(tt, t, v_frozen)),
-                    "force_meas_N": float(np.interp(tt, tf, fm)), "force_model_N": float(np.interp(tt, t, f_sec)),
-                    "wagner_phase": bool(tt <= t_c)})
-    for q in pts:
-        q["rel_error"] = q["v_model_m_s"] / q["v_meas_m_s"] - 1.0
-        q["rel_error_frozen"] = q["v_frozen_m_s"] / q["v_meas_m_s"] - 1.0
+    for k, (tt, vv) in enumerate(zip(tv[graded], vm[graded])):
+        q = {"t_s": float(tt), "v_meas_m_s": float(vv), "v_model_m_s": float(np.interp(tt, t, v)),
+             "v_2d_m_s": float(np.interp(tt, sec2["t"], sec2["v"])),
+             "v_meas_force_2d_m_s": float(v_meas_f[k]), "v_nonlinear_force_2d_m_s": float(v_nl_f[k]),
+             "force_meas_N": float(np.interp(tt, tf, fm)), "force_model_N": float(np.interp(tt, t, f_sec)),
+             "force_2d_N": float(np.interp(tt, sec2["t"], f_sec2)), "force_nonlinear_N": float(np.interp(tt, tn, fn)),
+             "r_3d": float(np.interp(tt, t, rig["r"])), "wagner_phase": bool(tt <= t_c)}
+        for key, name in (("rel_error", "v_model_m_s"), ("rel_error_2d", "v_2d_m_s"),
+                          ("rel_error_meas_force_2d", "v_meas_force_2d_m_s"),
+                          ("rel_error_nonlinear_force_2d", "v_nonlinear_force_2d_m_s")):
+            q[key] = q[name] / q["v_meas_m_s"] - 1.0
+        pts.append(q)
     early = [q for q in pts if q["t_s"] <= 0.0075]
-    force_ratio_early = float(np.mean([q["force_model_N"] / q["force_meas_N"] for q in early]))
-    # the continuation on the wedge's own table: new (monotone) vs the retired Hermite
+    force_ratio_early = float(np.mean([q["force_2d_N"] / q["force_meas_N"] for q in early]))
+    # the wedge's entry tables: phi (Wagner, then the continued body) and kappa (MLM's share)
     C, h = wedge_body(z["deadrise_deg"], z["breadth"], z["rho"])
-    off, n, step = int(C[L.C_WAGNER_OFF]), int(C[L.C_WAGNER_N]), C[L.C_WAGNER_STEP]
-    zw = (n - 1) * step
-    hh = am.ZETA_DEEP - zw
-    p0, hm0 = C[off + n - 1], hh * (C[off + n - 1] - C[off + n - 2]) / step
-    zeta = np.linspace(0.0, am.ZETA_DEEP + 0.3, 400)
+    zw = wagner_end(C)
+    z_end = (int(C[L.C_WAGNER_N]) - 1) * C[L.C_WAGNER_STEP]
+    zeta = np.linspace(0.0, z_end + 0.3, 400)
     phi = [am.immersion_factor(C, x)[0] for x in zeta]
-    sfrac = np.clip((zeta - zw) / hh, 0.0, 1.0)
-    retired = np.where(zeta < zw, phi, np.where(zeta >= am.ZETA_DEEP, 1.0, retired_continuation(p0, hm0, sfrac)))
+    kap = [am.entry_kappa(C, x) for x in zeta]
     checks = [
-        _check("Zhao et al. 1996 drop velocity, 2.5-25 ms", [q["rel_error"] for q in pts], WEDGE_DROP_TOLERANCE),
-        _check("the same before the model's chine wets (Wagner's theory alone)",
-               [q["rel_error"] for q in pts if q["wagner_phase"]], WEDGE_DROP_TOLERANCE, graded=False),
-        _check("bound: the added mass frozen at its chine value once the chine wets (flow separating at the "
-               "knuckles)", [q["rel_error_frozen"] for q in pts], WEDGE_DROP_TOLERANCE, graded=False),
+        _check("Zhao et al. 1996 drop velocity, 2.5-25 ms: the 1.0 m rig (MLM + tangent continuation, DNV plate "
+               "3-D factor)", [q["rel_error"] for q in pts], WEDGE_DROP_TOLERANCE),
+        _check("the same, the section in 2-D (no 3-D factor)", [q["rel_error_2d"] for q in pts],
+               WEDGE_DROP_TOLERANCE, graded=False),
+        _check("the rig, before its chine wets", [q["rel_error"] for q in pts if q["wagner_phase"]],
+               WEDGE_DROP_TOLERANCE, graded=False),
+        _check("reference: the measured section force on every metre of the rig (2-D), integrated",
+               [q["rel_error_meas_force_2d"] for q in pts], WEDGE_DROP_TOLERANCE, graded=False),
+        _check("reference: Zhao et al.'s nonlinear 2-D force on every metre, integrated",
+               [q["rel_error_nonlinear_force_2d"] for q in pts], WEDGE_DROP_TOLERANCE, graded=False),
     ]
     rows = [[f"{1e3 * q['t_s']:.1f}", f"{q['v_meas_m_s']:.2f}", f"{q['v_model_m_s']:.3f}", _pct(q["rel_error"]),
-             f"{q['v_frozen_m_s']:.3f}", _pct(q["rel_error_frozen"]), f"{q['force_meas_N']:.0f}",
-             f"{q['force_model_N']:.0f}", "Wagner" if q["wagner_phase"] else "past the chine"] for q in pts]
+             f"{q['v_2d_m_s']:.3f}", _pct(q["rel_error_2d"]), f"{q['r_3d']:.3f}", f"{q['force_meas_N']:.0f}",
+             f"{q['force_2d_N']:.0f}", f"{q['force_model_N']:.0f}", "Wagner's c" if q["wagner_phase"] else "past the chine"]
+            for q in pts]
+    i25 = pts[-1]
+    ipk = max((q for q in pts if q["wagner_phase"]), key=lambda q: q["force_meas_N"])
     case = {
         "case": "wedge_drop",
         "title": "the 30 deg wedge drop of Zhao, Faltinsen & Aarsnes 1996 through the chine wetting",
@@ -572,37 +618,40 @@ def case_wedge_drop() -> dict[str, Any]:
         "conditions": [
             "Zhao et al. 1996 rig: 30 deg deadrise with knuckles, B = 0.50 m, 1.0 m rig (0.2 m measuring section), "
             "M = 241 kg, V0 = 6.15 m/s, rho = 1000 kg/m^3 (not stated), g = 9.81 m/s^2",
-            "model: a long prism of wedge sections in the hull's place (its Wagner table from the wedge profile "
-            "f(x) = x), (M + M_A33) dw/dt = -M g + F_slam with M_A33 and the momentum-form entry load from the "
-            "kernel's robot_loads, RK4 (2500 steps of 10 us); per metre of section (2-D)",
-            f"past the chine (zeta = {zw:.4f} chine heights, phi = {p0:.2f}) the immersion factor rises monotonically "
-            f"to the deep value at zeta = {am.ZETA_DEEP:g}: 1 - (1 - p0)(1 - s)^a, a = {hm0 / (1 - p0):.2f} for this "
-            "table (the previous cubic Hermite overshot to "
-            f"{float(np.max(retired)):.2f})"],
+            "section: a long prism of wedge sections in the hull's place, its entry tables from the wedge profile "
+            "f(x) = x (added_mass.entry_tables: Wagner's immersion factor phi and MLM's share kappa of the entry "
+            f"load; past the knuckles at zeta = {zw:.4f} chine heights the tangent fictitious-body continuation, "
+            f"phi reaching the deep value at zeta = {z_end:.3f}); (M + M_A33) dw/dt = -M g + F_slam with M_A33 and "
+            "the entry load from the kernel's robot_loads, RK4 (2500 steps of 10 us); per metre",
+            "rig: the section's added mass times r = C_A(L / 2c) (DNV's rectangular plate, the wetted rectangle "
+            "L x 2c, c Wagner's half width, held at c = B/2 past the chine), its entry load r F_slam + (dr/dt) m_a V "
+            f"(r = {min(q['r_3d'] for q in pts):.3f} at the chine)"],
         "checks": checks, "points": pts,
-        "t_chine_wet_s": t_c, "m_a_at_chine_kg_m": m_c, "m_a_end_kg_m": float(m_a[-1]),
+        "t_chine_wet_s": t_c, "m_a_end_kg_m": float(rig["m_a"][-1]),
         "force_ratio_early": force_ratio_early, "peak_force_model_N": float(np.max(f_sec)),
+        "peak_force_2d_N": float(np.max(f_sec2)), "t_peak_2d_s": float(sec2["t"][int(np.argmax(f_sec2))]),
         "t_peak_model_s": float(t[int(np.argmax(f_sec))]), "peak_force_meas_N": float(np.max(fm)),
         "t_peak_meas_s": float(tf[int(np.argmax(fm))]),
-        "continuation": {"zeta": zeta.tolist(), "phi": phi, "phi_retired": retired.tolist(), "zeta_chine": zw},
-        "history": {"t": t[::10].tolist(), "v": v[::10].tolist(), "v_frozen": v_frozen[::10].tolist(),
-                    "force_section_N": f_sec[::10].tolist(), "m_a": m_a[::10].tolist()},
-        "tables_md": _table(["t ms", "V measured", "V model", "error", "V frozen at chine", "error",
-                             "F measured N", "F model N", "phase"], rows),
+        "tables": {"zeta": zeta.tolist(), "phi": phi, "kappa": kap, "zeta_chine": zw, "zeta_end": z_end},
+        "history": {"t": t[::10].tolist(), "v": v[::10].tolist(), "v_2d": sec2["v"][::10].tolist(),
+                    "force_section_N": f_sec[::10].tolist(), "force_section_2d_N": f_sec2[::10].tolist(),
+                    "m_a": rig["m_a"][::10].tolist()},
+        "tables_md": _table(["t ms", "V measured", "V rig 3-D", "error", "V 2-D", "error", "r 3-D",
+                             "F measured N", "F 2-D N", "F rig mean N", "phase"], rows),
         "tolerance_reason": "The case's bound: 10 % on the velocity, 2.5-25 ms (the data: +-0.05 m/s read by eye).",
         "why_differ": (
-            f"Two things, neither a free parameter. (1) Before the chine wets (model: {1e3 * t_c:.1f} ms) the model is "
-            f"Wagner's theory, which over-predicts a 30 deg wedge's force: {force_ratio_early:.2f}x the measured force "
-            "at 2.5-7.5 ms (Zhao et al.'s own nonlinear solution is also above their measurement), so the section "
-            f"slows too fast: the velocity error already reaches "
-            f"{100 * max((abs(q['rel_error']) for q in pts if q['wagner_phase']), default=0.0):.1f} % by the chine "
-            f"wetting. (2) Past the chine the model's section keeps gaining added mass, {m_c:.0f} -> {float(m_a[-1]):.0f} "
-            "kg/m by 25 ms (phi 1/2 -> 1, monotone now), where the real flow separates at the knuckles and the "
-            f"measured force collapses ({float(np.max(fm)):.0f} N at {1e3 * float(tf[int(np.argmax(fm))]):.1f} ms to "
-            f"{float(fm[-1]):.0f} N at 25 ms); with the added mass frozen at the chine the 25 ms error is "
-            f"{100 * pts[-1]['rel_error_frozen']:+.1f} % (its largest, {100 * checks[2]['max_rel_error']:.1f} % just past "
-            "the chine, is the deficit the Wagner phase left). The robot's elliptic hull has no knuckle: its sections keep their continuation "
-            "(the cubic Hermite, unchanged: monotone there)."),
+            f"Before the chine (model: {1e3 * t_c:.1f} ms) the section's MLM force is {force_ratio_early:.2f}x the "
+            "measured one at 2.5-7.5 ms (Wagner's was 1.73x); past it the continued body keeps a force "
+            f"({i25['force_2d_N']:.0f} N at 25 ms, measured {i25['force_meas_N']:.0f} N, Zhao et al.'s nonlinear "
+            f"{i25['force_nonlinear_N']:.0f} N). In 2-D that leaves {_pct(i25['rel_error_2d'])} at 25 ms; the measured "
+            f"force itself on every metre of the rig gives {_pct(i25['rel_error_meas_force_2d'])}, the nonlinear one "
+            f"{_pct(i25['rel_error_nonlinear_force_2d'])}: the rig loses less momentum than a 2-D section, which "
+            f"the plate's 3-D factor (r down to {min(q['r_3d'] for q in pts):.3f} at the chine) gives it: "
+            f"{_pct(i25['rel_error'])} at 25 ms. Part of that agreement is cancellation: r is the rig's mean, "
+            "so the model's mean force per metre is below the centre section's measurement before the chine "
+            f"({ipk['force_model_N']:.0f} N against {ipk['force_meas_N']:.0f} N at {1e3 * ipk['t_s']:.1f} ms; the "
+            "measured momentum deficit says about 13 % less than 2-D, r takes off up to 24 %), and the continued "
+            "body's force past the chine is above the measured one."),
     }
     return _finish(case)
 
@@ -610,14 +659,14 @@ def case_wedge_drop() -> dict[str, Any]:
 def figure_wedge_drop(case):
     plt = _plt()
     fig, axs = plt.subplots(1, 3, figsize=(15, 4.3))
-    c = case["continuation"]
+    c = case["tables"]
     ax = axs[0]
-    ax.plot(c["zeta"], c["phi_retired"], "C3--", lw=1.2, label="before: cubic Hermite (overshoots)")
-    ax.plot(c["zeta"], c["phi"], "C0-", lw=1.8, label="now: monotone C¹ continuation")
+    ax.plot(c["zeta"], c["phi"], "C0-", lw=1.8, label="φ = m_a / deep (Wagner, then the continued body)")
+    ax.plot(c["zeta"], c["kappa"], "C1-", lw=1.8, label="κ = F_MLM / F_Wagner")
     ax.axvline(c["zeta_chine"], color="0.5", ls=":", lw=1)
-    ax.text(c["zeta_chine"] + 0.04, 0.1, "chine wets", fontsize=8, color="0.3")
-    ax.set(xlabel="penetration ζ (chine heights)", ylabel="immersion factor φ = m_a / deep",
-           title="30° wedge: Wagner, then to the deep value")
+    ax.text(c["zeta_chine"] + 0.02, 0.1, "chine wets", fontsize=8, color="0.3")
+    ax.set(xlabel="penetration ζ (chine heights)", ylabel="table value",
+           title="30° wedge: entry tables", ylim=(0.0, 1.05))
     ax.legend(fontsize=8, loc="lower right")
     h = case["history"]
     t = np.array(h["t"]) * 1e3
@@ -627,14 +676,17 @@ def figure_wedge_drop(case):
     ax = axs[1]
     ax.fill_between(tp, 0.9 * vm, 1.1 * vm, color="0.85", label="measured ±10 % (tolerance)")
     ax.plot(tp, vm, "ko", label="Zhao et al. 1996 measured (read by eye)")
-    ax.plot(t, h["v"], "C0-", label="model")
-    ax.plot(t, h["v_frozen"], "C2--", lw=1, label="model, m_a frozen at the chine (bound)")
+    ax.plot(t, h["v"], "C0-", label="model: the rig (3-D factor)")
+    ax.plot(t, h["v_2d"], "C3--", lw=1.2, label="model: the section in 2-D")
+    ax.plot(tp, [q["v_meas_force_2d_m_s"] for q in pts], "C2:", lw=1.2, label="measured force × rig length")
     ax.axvline(case["t_chine_wet_s"] * 1e3, color="0.5", ls=":", lw=1)
     ax.set(xlabel="time after keel contact (ms)", ylabel="drop velocity (m/s)", title="velocity", ylim=(3.5, 6.4))
     ax.legend(fontsize=7, loc="lower left")
     ax = axs[2]
-    ax.plot(t, h["force_section_N"], "C0-", label="model (0.2 m section)")
-    ax.plot(tp, [q["force_meas_N"] for q in pts], "ko", label="measured")
+    ax.plot(t, h["force_section_2d_N"], "C3--", lw=1.2, label="model 2-D (0.2 m section)")
+    ax.plot(t, h["force_section_N"], "C0-", label="model rig mean × 0.2 m")
+    ax.plot(tp, [q["force_nonlinear_N"] for q in pts], "C2:", label="Zhao et al. nonlinear 2-D")
+    ax.plot(tp, [q["force_meas_N"] for q in pts], "ko", label="measured (centre section)")
     ax.axvline(case["t_chine_wet_s"] * 1e3, color="0.5", ls=":", lw=1)
     ax.set(xlabel="time after keel contact (ms)", ylabel="vertical force (N)", title="force on the measuring section")
     ax.legend(fontsize=7)

@@ -279,10 +279,15 @@ def test_wedge_drop_case_is_the_kernels_drop_against_zhao():
     errs = [p["rel_error"] for p in case["points"]]
     assert case["max_rel_error"] == max(abs(e) for e in errs)
     assert 2.5e-3 - 1e-12 <= case["points"][0]["t_s"] and case["points"][-1]["t_s"] == pytest.approx(0.025)
-    # the continuation past the chine is monotone and ends at the deep value; the retired one overshot
-    c = case["continuation"]
+    # the wedge's tables: phi monotone to the deep value (the continued body), kappa the MLM share (> 1/2)
+    c = case["tables"]
     assert all(b >= a for a, b in zip(c["phi"], c["phi"][1:])) and max(c["phi"]) == 1.0
-    assert max(c["phi_retired"]) > 1.2
-    # before the chine the velocity is Wagner's theory's: slower than measured (it over-predicts the force)
-    assert 1.2 < case["force_ratio_early"] < 2.5
-    assert all(p["rel_error"] < 0.0 for p in case["points"])
+    assert min(c["kappa"]) >= 0.5 and max(c["kappa"]) < 1.0
+    # MLM is nearer the measured force than Wagner's 1.73x before the chine, still above it
+    assert 1.0 < case["force_ratio_early"] < 1.4
+    # the 3-D factor: r < 1, falling to DNV's C_A(L / B = 2) = 0.757 at the chine, held past it
+    r = [p["r_3d"] for p in case["points"]]
+    assert all(b <= a + 1e-12 for a, b in zip(r, r[1:])) and min(r) == pytest.approx(0.757, abs=1e-3)
+    # the rig in 3-D loses less momentum than the section in 2-D: faster at every graded time
+    assert all(p["v_model_m_s"] > p["v_2d_m_s"] for p in case["points"])
+    assert {c["check"] for c in case["checks"] if c["graded"]} == {case["binding_check"]}
