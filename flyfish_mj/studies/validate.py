@@ -381,19 +381,42 @@ def wedge_drop(deadrise_deg: float, breadth: float, mass_per_m: float, v0: float
             "z_chine": z_chine, "r": np.array([three_d(p, 1.0)[0] for p in z_])}
 
 
-def von_karman_wagner(t: np.ndarray, deadrise_deg: float, mass_per_m: float, v0: float,
-                      rho: float = 1000.0) -> np.ndarray:
-    """Returns V(t) of von Karman's momentum theorem with Wagner's wedge added mass in closed form,
-    no gravity: (M + k z^2) V = M V0, k = rho pi^3 / (8 tan^2 beta) per metre, t = (z + k z^3 / 3M) / V0
-    (inverted by Newton); valid until the chine wets."""
+def mlm_kappa_wedge(deadrise_deg: float) -> float:
+    """Returns the Modified Logvinovich Model's velocity force on a wedge over Wagner's, closed form
+    (Korobkin 2004): with k = tan(beta), q = c_dot / V = pi / (2k), the pressure is positive on
+    |x| < c sin(theta0), cos(theta0) = [q (1 + k^2) - sqrt(q^2 (1 + k^2)^2 - k^2)] / k^2, and
+    F_v = 2 rho c V^2 [q theta0 - sin(theta0) / 2 - (atanh sin(theta0) - sin(theta0)) / (2 (1 + k^2))]
+    against Wagner's rho pi c q V^2: a constant for the wedge (similarity)."""
+    k = math.tan(math.radians(deadrise_deg))
+    q = 0.5 * math.pi / k
+    u0 = (q * (1.0 + k * k) - math.sqrt(q * q * (1.0 + k * k) ** 2 - k * k)) / (k * k)
+    th0 = math.acos(u0)
+    s0 = math.sin(th0)
+    return 2.0 * (q * th0 - 0.5 * s0 - (math.atanh(s0) - s0) / (2.0 * (1.0 + k * k))) / (math.pi * q)
+
+
+def mlm_drop_closed_form(t: np.ndarray, deadrise_deg: float, mass_per_m: float, v0: float,
+                         rho: float = 1000.0) -> np.ndarray:
+    """Returns V(t) of a wedge section under the kernel's entry model, no gravity, in closed form:
+    (M + m) dV/dt = -kappa m_dot V with Wagner's m = rho pi c^2 / 2, c = (pi / 2) z / tan(beta) and
+    MLM's constant kappa (mlm_kappa_wedge) gives V = V0 (1 + m / M)^(-kappa) (kappa = 1: von Karman's
+    M V0 / (M + m)); t(z) = int_0^z (1 + a s^2)^kappa ds / V0, a = rho pi^3 / (8 tan^2 beta M), by
+    24-point Gauss-Legendre, inverted by Newton; valid until the chine wets."""
     tb = math.tan(math.radians(deadrise_deg))
-    k = rho * math.pi ** 3 / (8.0 * tb * tb)
+    a = rho * math.pi ** 3 / (8.0 * tb * tb * mass_per_m)
+    kap = mlm_kappa_wedge(deadrise_deg)
+    gx, gw = np.polynomial.legendre.leggauss(24)
+
+    def t_of(z):
+        s = 0.5 * z * (gx + 1.0)
+        return 0.5 * z * float(np.sum(gw * (1.0 + a * s * s) ** kap)) / v0
+
     out = np.zeros_like(np.asarray(t, float))
     for i, ti in enumerate(np.asarray(t, float)):
         z = v0 * ti
         for _ in range(60):
-            z -= (z + k * z ** 3 / (3.0 * mass_per_m) - v0 * ti) / (1.0 + k * z * z / mass_per_m)
-        out[i] = mass_per_m * v0 / (mass_per_m + k * z * z)
+            z -= (t_of(z) - ti) * v0 / (1.0 + a * z * z) ** kap
+        out[i] = v0 * (1.0 + a * z * z) ** (-kap)
     return out
 
 
@@ -441,9 +464,9 @@ def case_wedge(drops: bool = True) -> dict[str, Any]:
             "wedge profile f(x) = x instead of the ellipse's. The kernel's robot_loads at each penetration reports "
             "the peak Wagner pressure O_SLAM_P = 1/2 rho c_dot^2 (added_mass_loads); Cp_max = O_SLAM_P / (rho V^2), "
             f"{WEDGE_SAMPLES} penetrations through the Wagner phase, the worst one graded.",
-            "Free drops: (M + M_A33) dw/dt = -M g + F_slam, M_A33 and the momentum-form entry load F_slam "
-            "(-dM_A/dt nu, O_SLAM_F) from robot_loads, RK4 (2000 steps); per metre of section.",
-            f"von Karman checks: no gravity, B = {VK_DROP['breadth']} m, {VK_DROP['mass_per_m']:g} kg/m, "
+            "Free drops: (M + M_A33) dw/dt = -M g + F_slam, M_A33 and the entry load F_slam (-kappa dM_A/dt nu, "
+            "O_SLAM_F: MLM's share kappa of the momentum form) from robot_loads, RK4 (2000 steps); per metre of section.",
+            f"MLM drop checks: no gravity, B = {VK_DROP['breadth']} m, {VK_DROP['mass_per_m']:g} kg/m, "
             f"V0 = {VK_DROP['v0']} m/s, deadrise {', '.join(f'{x:g}' for x in VK_DEADRISES)} deg, until the chine wets.",
             "Zhao et al. 1996 rig: 30 deg, B = 0.50 m, 1.0 m rig (0.2 m measuring section), M = 241 kg, "
             "V0 = 6.15 m/s, rho = 1000 kg/m^3 (not stated), g = 9.81 m/s^2.",
@@ -453,19 +476,19 @@ def case_wedge(drops: bool = True) -> dict[str, Any]:
             "(pi^2 / (8 tan^2 beta) exactly), so only the table's discretisation may differ. 25 % against EIM for "
             "10-40 deg (the case's bound): EIM is exact (numerical, Wang & Faltinsen 2017), and Wagner's "
             "flat-plate linearisation over-predicts it by a few per cent there, diverging below ~5 deg where both "
-            "blow up. Drops: the momentum form must give V = M V0 / (M + m_a) exactly (1e-4: RK4 on a "
-            "piecewise-linear table), the closed-form Wagner/von Karman to 1 % (table discretisation). The drop "
-            "test is not graded: read by eye (+-250 N, +-0.05 m/s), and Wagner is known to over-predict a 30 deg "
-            "wedge's force."),
+            "blow up. Drops: the load kappa m_a_dot V with a wedge's constant kappa must give V = V0 (1 + m_a/M)^-kappa "
+            "exactly (1e-4: RK4 on a piecewise-linear table), the closed-form MLM drop (kappa from Korobkin's closed "
+            "form, Wagner's c) to 1 % (table discretisation). The peak pressure stays Wagner's 1/2 rho c_dot^2: MLM's "
+            "own is further from EIM at 30 deg (+39 %). The drop test is not graded here (the wedge_drop case "
+            "grades it): read by eye (+-250 N, +-0.05 m/s)."),
         "why_differ": (
             "The model is Wagner's theory: it differs from the exact similarity solution by Wagner's own "
             f"{100 * min(eim_band):.0f}-{100 * max(eim_band):.0f} % at 10-40 deg (the linearised free surface "
             "over-predicts the jet root's speed at larger deadrise)."
-            + (f" Drop: Wagner's m_a = rho pi c^2/2 with c = (pi/2) z / tan beta gives "
-               f"{case['drop']['force_ratio_early']:.1f}x the measured force before the chine wets (Zhao et al.'s "
-               "nonlinear solution is lower too; their paper found Wagner high at this deadrise), and after the "
-               "chine wets the model keeps adding mass smoothly (phi -> 1) where the real flow separates from the "
-               "chine and the force collapses." if drops else "")),
+            + (f" Drop: MLM's share of Wagner's momentum-form load gives {case['drop']['force_ratio_early']:.2f}x "
+               "the measured section force before the chine wets (Wagner's alone: 1.73x; their paper found Wagner "
+               "high at this deadrise); past the chine the continued body's force stays above the measured one, "
+               "which falls as the flow separates from the knuckles (the wedge_drop case)." if drops else "")),
     })
     return _finish(case)
 
@@ -491,20 +514,21 @@ def _wedge_drops(checks: list[dict[str, Any]]) -> dict[str, Any]:
         r = wedge_drop(b, VK_DROP["breadth"], VK_DROP["mass_per_m"], VK_DROP["v0"], rho=VK_DROP["rho"],
                        gravity=0.0)
         wag = r["z"] < r["z_chine"]
-        same = VK_DROP["mass_per_m"] * VK_DROP["v0"] / (VK_DROP["mass_per_m"] + r["m_a"])
-        closed = von_karman_wagner(r["t"][wag], b, VK_DROP["mass_per_m"], VK_DROP["v0"], VK_DROP["rho"])
-        vk.append({"deadrise_deg": b, "t_chine_s": float(r["t"][wag][-1]),
+        kap = mlm_kappa_wedge(b)
+        same = VK_DROP["v0"] * (1.0 + r["m_a"] / VK_DROP["mass_per_m"]) ** (-kap)
+        closed = mlm_drop_closed_form(r["t"][wag], b, VK_DROP["mass_per_m"], VK_DROP["v0"], VK_DROP["rho"])
+        vk.append({"deadrise_deg": b, "kappa": kap, "t_chine_s": float(r["t"][wag][-1]),
                    "v_at_chine_m_s": float(r["v"][wag][-1]),
-                   "err_same_m_a": float(np.max(np.abs(r["v"] / same - 1.0))),
+                   "err_same_m_a": float(np.max(np.abs(r["v"][wag] / same[wag] - 1.0))),
                    "err_closed_form": float(np.max(np.abs(r["v"][wag] / closed - 1.0)))})
-    checks.append(_check("free drop, no gravity: V vs von Karman V0 M/(M + m_a) with the kernel's m_a",
-                         [p["err_same_m_a"] for p in vk], 1e-4, "the momentum-form load is d(m_a V)/dt",
-                         headline=False))
-    checks.append(_check("free drop, no gravity: V vs closed-form Wagner + von Karman (Wagner phase)",
-                         [p["err_closed_form"] for p in vk], 0.01, "the wedge table inside immersion_factor",
+    checks.append(_check("free drop, no gravity: V vs V0 (1 + m_a/M)^-kappa with the kernel's m_a (Wagner phase)",
+                         [p["err_same_m_a"] for p in vk], 1e-4,
+                         "the entry load is kappa m_a_dot V, kappa MLM's constant on a wedge", headline=False))
+    checks.append(_check("free drop, no gravity: V vs the closed-form MLM drop (Wagner's c, MLM's kappa)",
+                         [p["err_closed_form"] for p in vk], 0.01, "the wedge tables inside the kernel",
                          headline=False))
     z = ZHAO
-    rig, nog = _zhao_drop(), _zhao_drop(gravity=0.0)
+    rig, nog = _zhao_drop(three_d=False), _zhao_drop(gravity=0.0, three_d=False)
     wag = nog["z"] < nog["z_chine"]
     tf, fm = _zhao_series("force_meas_N")
     tn, fn = _zhao_series("force_nonlinear_N")
@@ -1031,7 +1055,7 @@ def figure_wedge(case: dict[str, Any]):
     t = np.array(h["t"]) * 1e3
     dp = dr["points"]
     ax = axs[1]
-    ax.plot(t, h["force_section_N"], "C0-", label="model (Wagner m_a, momentum form)")
+    ax.plot(t, h["force_section_N"], "C0-", label="model 2-D (MLM share of Wagner's momentum form)")
     meas = [q for q in dp if q["force_meas_N"] is not None]
     ax.plot([q["t_s"] * 1e3 for q in meas], [q["force_meas_N"] for q in meas], "ko",
             label="Zhao et al. 1996 measured (read by eye)")
@@ -1049,8 +1073,8 @@ def figure_wedge(case: dict[str, Any]):
     tt = np.array(h["t"])
     wag = tt <= dr["t_chine_wet_s"]
     z = ZHAO
-    ax.plot(tt[wag] * 1e3, von_karman_wagner(tt[wag], z["deadrise_deg"], z["mass"] / z["rig_length"], z["v0"],
-                                             z["rho"]), "C1--", lw=1, label="von Kármán + Wagner closed form (no g)")
+    ax.plot(tt[wag] * 1e3, mlm_drop_closed_form(tt[wag], z["deadrise_deg"], z["mass"] / z["rig_length"], z["v0"],
+                                                z["rho"]), "C1--", lw=1, label="MLM drop, closed form (no g)")
     ax.plot([q["t_s"] * 1e3 for q in dp], [q["v_meas_m_s"] for q in dp], "ko", label="Zhao et al. measured")
     ax.set(xlabel="time after keel contact (ms)", ylabel="drop velocity (m/s)", title="velocity history",
            ylim=(3.6, 6.3))
@@ -1206,11 +1230,13 @@ def _case_tables(c: dict[str, Any]) -> str:
                           _pct(p["rel_error_eim"]), _pct(p["rel_error_com"])] for p in c["points"]]))
         dr = c.get("drop")
         if dr:
-            s.append("\n**Free drops against von Karman** (no gravity, until the chine wets):\n")
-            s.append(_table(["deadrise deg", "chine wets ms", "V there m/s", "vs V0 M/(M + m_a)", "vs closed form"],
-                            [[_fmt(q["deadrise_deg"]), f"{q['t_chine_s'] * 1e3:.2f}", f"{q['v_at_chine_m_s']:.3f}",
+            s.append("\n**Free drops against the closed-form MLM drop** (no gravity, until the chine wets):\n")
+            s.append(_table(["deadrise deg", "kappa (closed form)", "chine wets ms", "V there m/s",
+                             "vs V0 (1 + m_a/M)^-kappa", "vs closed form"],
+                            [[_fmt(q["deadrise_deg"]), f"{q['kappa']:.4f}", f"{q['t_chine_s'] * 1e3:.2f}",
+                              f"{q['v_at_chine_m_s']:.3f}",
                               f"{q['err_same_m_a']:.1e}", f"{q['err_closed_form']:.1e}"] for q in dr["von_karman"]]))
-            s.append(f"\n**Free drop of Zhao et al. 1996** (ungraded). Model chine wetting at "
+            s.append(f"\n**Free drop of Zhao et al. 1996** (ungraded; the section in 2-D). Model chine wetting at "
                      f"{dr['t_chine_wet_s'] * 1e3:.1f} ms; model peak section force {dr['peak_force_model_N']:.0f} N at "
                      f"{dr['t_peak_model_s'] * 1e3:.1f} ms vs measured {dr['peak_force_meas_N']:.0f} N at "
                      f"{dr['t_peak_meas_s'] * 1e3:.1f} ms; model / measured force before the chine wets (2.5-7.5 ms) "
@@ -1309,8 +1335,8 @@ def _verdict(c: dict[str, Any]) -> str:
     if name == "wedge_slamming":
         worst = max(c["points"], key=lambda p: abs(p["rel_error_asm"]))
         return (f"The kernel's peak pressure is Wagner's to {100 * abs(worst['rel_error_asm']):.2f} % (worst at "
-                f"{worst['deadrise_deg']:g} deg) and within the exact solution's bound for 10-40 deg; the momentum-form "
-                "load and the wedge's added mass follow von Karman.")
+                f"{worst['deadrise_deg']:g} deg) and within the exact solution's bound for 10-40 deg; the entry load "
+                "(MLM's share of the momentum form) follows the closed-form MLM drop.")
     if name == "ground_effect":
         st, d = c["model_stats"], c["default_model"]
         o = [m for m in st if m != d][0]

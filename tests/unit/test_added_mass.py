@@ -120,6 +120,76 @@ def test_immersion_factor_is_wagner_then_deep():
     assert below[1] > 0.1 and above[1] == pytest.approx(below[1], rel=1e-6)
 
 
+def _wedge_kappa_closed_form(beta_deg):
+    k = math.tan(math.radians(beta_deg))
+    q = 0.5 * math.pi / k
+    u0 = (q * (1 + k * k) - math.sqrt(q * q * (1 + k * k) ** 2 - k * k)) / (k * k)
+    s0 = math.sin(math.acos(u0))
+    return 2.0 * (q * math.acos(u0) - 0.5 * s0 - (math.atanh(s0) - s0) / (2.0 * (1.0 + k * k))) / (math.pi * q)
+
+
+@pytest.mark.parametrize("beta", [10.0, 20.0, 30.0, 40.0])
+def test_mlm_share_on_a_wedge_is_korobkins_closed_form(beta):
+    """Before the chine kappa is MLM's constant on a wedge (Korobkin 2004, derived independently here);
+    past it the tangent continuation's real-body integrals: phi = (sqrt(c^2 - 1) + c^2 asin(1/c)) / pi."""
+    k = math.tan(math.radians(beta))
+    phi, kap, step, nc = am.entry_tables(lambda x: np.asarray(x, float), k,
+                                         lambda x: np.ones_like(np.asarray(x, float)), knuckle=True)
+    want = _wedge_kappa_closed_form(beta)
+    assert max(abs(x - want) for x in kap[:nc]) < 1e-5
+    assert (nc - 1) * step == pytest.approx(2.0 / math.pi, rel=1e-6)  # Wagner's c reaches the chine
+    for i in (nc + 5, (nc + len(phi)) // 2, len(phi) - 2):
+        c = 0.5 * math.pi * i * step  # the continued wedge: c = pi zeta / 2 (in half-breadths)
+        assert phi[i] == pytest.approx((math.sqrt(c * c - 1.0) + c * c * math.asin(1.0 / c)) / math.pi, rel=1e-4)
+    assert phi[-1] == 1.0 and all(b >= a for a, b in zip(phi, phi[1:]))
+    assert all(x >= want - 1e-9 for x in kap[nc:])  # the knuckle cuts Wagner's share more than MLM's
+
+
+def test_mlm_share_on_the_hull_ellipse_and_its_floor():
+    """The robot's ellipse (H/W 1.512): MLM's own share falls from 0.92 at first contact; the table
+    holds max(it, 1/2), the energy floor with Wagner's added mass as the inertia."""
+    aspect = STRIPS.half_height_max / STRIPS.half_width_max
+    phi, kap, step, nc = am.entry_tables(am.ellipse_profile, aspect, am.ellipse_slope)
+    assert nc == len(phi) == len(kap)
+    z = np.arange(len(phi)) * step
+    raw = am.mlm_kappa(np.sqrt(2.0 * np.array(phi[1:])), np.gradient(np.sqrt(2.0 * np.array(phi)), step)[1:],
+                       aspect, am.ellipse_slope)
+    assert np.interp(0.01, z[1:], raw) == pytest.approx(0.801, abs=0.01)
+    assert np.interp(0.30, z[1:], raw) == pytest.approx(0.334, abs=0.02)
+    assert np.allclose(kap[1:], np.maximum(raw, am.KAPPA_MIN), atol=0.02)
+    assert min(kap) == am.KAPPA_MIN and kap[-1] == am.KAPPA_MIN
+    assert all(b <= a + 1e-12 for a, b in zip(kap, kap[1:]))  # falls with penetration
+    # the C the kernel reads: the robot's table, kappa after phi, read by entry_kappa (held past the end)
+    off, n = int(C[L.C_WAGNER_OFF]), int(C[L.C_WAGNER_N])
+    assert list(C[off + n:off + 2 * n]) == pytest.approx(kap)
+    assert am.entry_kappa(C, 0.5 * step) == pytest.approx(0.5 * (kap[0] + kap[1]))
+    assert am.entry_kappa(C, z[-1] + 1.0) == kap[-1]
+
+
+def test_entry_load_is_continuous_where_the_ellipse_table_ends():
+    """A long prism of the hull's ellipse entering level at 1 m/s: its entry load just past the Wagner
+    table's end is the one just before it (kappa held, no jump), and is kappa's end value times
+    Wagner's load there (the same C with kappa = 1)."""
+    from flyfish_mj.studies import bodies
+    from flyfish_mj.studies import validate as v
+
+    w, h = STRIPS.half_width_max, STRIPS.half_height_max
+    length = 400.0 * 2.0 * w
+    Cp = v.body(bodies.body_strips(bodies.prism_profile, length, w, h, 8), length, 1000.0)
+    off, n, step = int(Cp[L.C_WAGNER_OFF]), int(Cp[L.C_WAGNER_N]), Cp[L.C_WAGNER_STEP]
+    Cw = bodies.with_wagner_table(Cp, Cp[off:off + n], step)  # kappa = 1 everywhere: Wagner's load
+    ze = (n - 1) * step
+
+    def load(CC, zeta):
+        return v.evaluate(CC, h * (1.0 - zeta), (0.0, 0.0, -1.0))[L.O_SLAM_F + 2]
+
+    below, above = load(Cp, ze - 1e-7), load(Cp, ze + 1e-7)
+    assert above > 0.0 and above == pytest.approx(below, rel=1e-3)
+    assert above / load(Cw, ze + 1e-7) == pytest.approx(Cp[off + 2 * n - 1], rel=1e-9)
+    deeper = load(Cp, 0.5 * (ze + am.ZETA_DEEP)) / load(Cw, 0.5 * (ze + am.ZETA_DEEP))
+    assert deeper == pytest.approx(Cp[off + 2 * n - 1], rel=1e-9)
+
+
 def test_wagner_table_of_a_wedge_is_the_closed_form():
     """A wedge whose bottom rises K per unit half-breadth: c = pi zeta / (2 K) (Wagner 1932)."""
     K = 0.6

@@ -235,12 +235,13 @@ def test_fast_cases_report_without_figures(tmp_path):
 
 
 @pytest.mark.slow
-def test_wedge_drops_follow_von_karman():
+def test_wedge_drops_follow_the_closed_form_mlm_drop():
     case = v.case_wedge(drops=True)
     for c in _graded(case):
         _assert_within(c)
     d = case["drop"]
-    assert 1.2 < d["force_ratio_early"] < 2.5  # Wagner over-predicts the 30 deg drop (ungraded, read by eye)
+    assert 1.0 < d["force_ratio_early"] < 1.4  # MLM, still above the 30 deg drop's force (ungraded, read by eye)
+    assert [p["kappa"] for p in d["von_karman"]] == sorted((p["kappa"] for p in d["von_karman"]), reverse=True)
 
 
 @pytest.mark.slow
