@@ -78,6 +78,17 @@ PREVIOUS_STRIP_WATER = {
     "E1_35_entry_load_fine_N": 157.5,
     "E1_35_entry_accel_fine_mps2": 201.0,
 }
+# The entry peaks with Wagner's force on the hull (the momentum form alone: the code before MLM's
+# share kappa, at c86b477; `flyfish-mj reproduce`, docs/report_numbers.json there, the mission's from
+# its convergence run at 2 ms): (entry force N, water load N, CG acceleration m/s^2) per run.
+PREVIOUS_WAGNER_ENTRY = {
+    "E1_35": (100.06, 150.96, 189.86),
+    "E2_0": (71.71, 192.66, 475.54),
+    "E3_fold": (23.75, 45.07, 74.50),
+    "E4_10_on": (38.36, 63.51, 94.65),
+    "E4_10_off": (40.24, 66.08, 87.06),
+    "mission": (53.41, 85.60, 95.33),
+}
 # The same study with the first water model (Euler at 0.5 ms,
 # aerodynamic moments about the folded-wing CG, added mass as a scaled net force, hull axial drag
 # C_D 0.08 on the frontal area), for the report's "what moved" table.

@@ -852,6 +852,34 @@ def moved_bem_section(rep: Report, results: dict, runs) -> dict[str, Any]:
     return dict(rows=[dict(quantity=q, before=a, now=b) for q, a, b, _ in rows])
 
 
+def moved_entry_section(rep: Report, runs) -> dict[str, Any]:
+    """Adds what moved with MLM's share of the hull's entry force (added_mass.entry_tables: the
+    Modified Logvinovich Model instead of Wagner's momentum form alone) and why."""
+    keys = ("entry_peak_force_n", "entry_peak_water_load_n", "entry_peak_accel_mps2")
+    names = ("entry force (N)", "water load (N)", "CG acceleration (m/s²)")
+    why = ("the hull's part of the entry load is now MLM's share κ of Wagner's momentum form (κ 0.92 at first "
+           "contact falling to its floor ½ by ζ ≈ 0.19 on the hull's ellipse), so the hull slows the robot less "
+           "while it wets; the peak itself is mostly the wings' and fins' plates (their momentum form is "
+           "unchanged), which the robot then meets a little faster — so the peaks move little or up, not down "
+           "(docs/physics.md, Added mass: the hull's own part of the peak)")
+    rows = []
+    for rid, before in ex.PREVIOUS_WAGNER_ENTRY.items():
+        if rid not in runs:
+            continue
+        for k, name, b in zip(keys, names, before):
+            rows.append([f"{rid} {name}", b, ex.metric(runs, rid, k), why if not rows else "the same"])
+    table_rows = [[q, f"{a:.2f}", f"{b:.2f}", f"{b - a:+.2f} ({100 * (b - a) / abs(a):+.1f} %)", w]
+                  for q, a, b, w in rows]
+    rep.plain("moved_entry", "What moved with MLM's entry force, and why",
+              ["quantity", "before", "now", "change", "why"], table_rows,
+              "Before: Wagner's momentum-form entry load on the hull strips (the previous water physics). Now: the "
+              "same load times κ(ζ) = F_MLM / F_Wagner (Korobkin 2004's Modified Logvinovich Model, κ ≥ ½; "
+              "docs/physics.md, *The entry force: MLM's share κ*), `flyfish-mj validate`'s wedge_drop holding "
+              "it to Zhao et al.'s drop. Nothing else changed. No result was tuned toward the paper.",
+              data=dict(rows=[dict(quantity=q, before=a, now=b) for q, a, b, _ in rows]))
+    return dict(rows=[dict(quantity=q, before=a, now=b) for q, a, b, _ in rows])
+
+
 def header(params, elapsed: float, workers: int, table) -> str:
     """Returns the report's opening section."""
     from ..sim.model import load_model, robot_mass
@@ -1009,6 +1037,8 @@ def run_reproduce(out_dir: Path, workers: int | None, mcap: bool, params=None, s
     rep.sections.insert(moved_at, rep.sections.pop())  # beside E1-E4 in the report
     results["moved_bem"] = moved_bem_section(rep, results, runs)
     rep.sections.insert(moved_at, rep.sections.pop())  # before the first water model's table
+    results["moved_entry"] = moved_entry_section(rep, runs)
+    rep.sections.insert(moved_at, rep.sections.pop())  # the latest change first
     bar.update(1)
     # --- validation against published data (studies/validate.py): run into out_dir/validation, linked ---
     from .validate import CASES, reproduce_section, run_validation
