@@ -59,8 +59,8 @@ MAX_EPISODE_STEPS = {
 # the reference controllers' mean return over seeds 0-49 (module docstring), measured by
 # `flyfish-mj baselines --thresholds` (tests/control/test_baselines.py, slow, checks them)
 REWARD_THRESHOLDS = {
-    "flyfish_mj/Glide-v0": 10.8051, "flyfish_mj/Escape-v0": -4.2741, "flyfish_mj/Mission-v0": 39.6654,
-    "flyfish_mj/GlideSea-v0": 10.8049, "flyfish_mj/GlideRandomized-v0": 10.4362, "flyfish_mj/MissionSea-v0": 39.0366,
+    "flyfish_mj/Glide-v0": 10.8051, "flyfish_mj/Escape-v0": -4.2741, "flyfish_mj/Mission-v0": 39.6620,
+    "flyfish_mj/GlideSea-v0": 10.8049, "flyfish_mj/GlideRandomized-v0": 10.4345, "flyfish_mj/MissionSea-v0": 39.0605,
 }
 
 
