@@ -347,7 +347,8 @@ def wedge_drop(deadrise_deg: float, breadth: float, mass_per_m: float, v0: float
             c, cdot = w, 0.0
         e = 1e-6 * w
         r = rig_plate_ratio(c, rig_length)
-        drdc = (rig_plate_ratio(c + e, rig_length) - rig_plate_ratio(max(c - e, 0.0), rig_length)) / (c + e - max(c - e, 0.0))
+        lo = max(c - e, 0.0)
+        drdc = (rig_plate_ratio(c + e, rig_length) - rig_plate_ratio(lo, rig_length)) / (c + e - lo)
         return r, drdc * cdot
 
     def rhs(pen, v):

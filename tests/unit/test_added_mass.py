@@ -367,3 +367,34 @@ def test_the_ellipse_keeps_its_cubic_hermite_and_the_wedge_no_longer_overshoots(
     Cw = _with_profile(PROFILES["wedge"])
     zs = np.linspace(0.6, am.ZETA_DEEP, 500)
     assert max(am.immersion_factor(Cw, z)[0] for z in zs) == 1.0
+
+
+def test_entry_load_never_gives_the_water_energy_back():
+    """A section entering at V under the kernel's load F = kappa m_dot V, its inertia m (O_MA):
+    body + fluid kinetic energy 1/2 (M + m) V^2 changes at 1/2 m_dot V^2 - F V, never positive with
+    kappa floored at 1/2, through the Wagner phase and the continuation; MLM's raw share (no floor)
+    would make it positive (the check bites)."""
+    from flyfish_mj.studies import bodies
+    from flyfish_mj.studies import validate as v
+
+    w, h = STRIPS.half_width_max, STRIPS.half_height_max
+    length = 400.0 * 2.0 * w
+    Cp = v.body(bodies.body_strips(bodies.prism_profile, length, w, h, 8), length, 1000.0)
+    off, n, step = int(Cp[L.C_WAGNER_OFF]), int(Cp[L.C_WAGNER_N]), Cp[L.C_WAGNER_STEP]
+    phi = Cp[off:off + n]
+    raw = am.mlm_kappa(np.sqrt(2.0 * np.array(phi)), np.gradient(np.sqrt(2.0 * np.array(phi)), step), h / w,
+                       am.ellipse_slope)
+    raw[0] = raw[1]
+    C_raw = bodies.with_wagner_table(Cp, phi, step, list(raw))
+
+    def power(CC, zeta, dz=1e-5):  # (1/2 m_dot V - F) V at V = 1 m/s down, W (whole prism)
+        o = v.evaluate(CC, h * (1.0 - zeta), (0.0, 0.0, -1.0))
+        m_dot = (v.evaluate(CC, h * (1.0 - zeta - dz), (0.0, 0.0, -1.0))[L.O_MA + 5]
+                 - v.evaluate(CC, h * (1.0 - zeta + dz), (0.0, 0.0, -1.0))[L.O_MA + 5]) / (2.0 * dz * h)
+        return 0.5 * m_dot - o[L.O_SLAM_F + 2], m_dot
+
+    zs = np.concatenate([np.linspace(0.02, (n - 1) * step - 0.01, 12), np.linspace((n - 1) * step + 0.05, 2.5, 8)])
+    for z in zs:
+        p, m_dot = power(Cp, z)
+        assert m_dot > 0.0 and p <= 1e-6 * m_dot, z
+    assert max(power(C_raw, z)[0] for z in zs) > 0.0
