@@ -113,10 +113,14 @@ def test_a_copied_run_continues_exactly(kind):
 def test_a_run_with_observers_is_not_copied(tmp_path):
     from flyfish_mj.mcap.logger import McapLogger
 
-    with Simulation(Params(), observers=(McapLogger(tmp_path / "r.mcap"),)) as sim:
-        sim.reset()
-        with pytest.raises(TypeError, match="observers cannot be copied or pickled"):
-            copy.deepcopy(sim)
+    log = McapLogger(tmp_path / "r.mcap")
+    try:
+        with Simulation(Params(), observers=(log,)) as sim:
+            sim.reset()
+            with pytest.raises(TypeError, match="observers cannot be copied or pickled"):
+                copy.deepcopy(sim)
+    finally:
+        log.close()  # the run never finishes: its file (and its signal handlers) go
 
 
 def test_python_kernel_runs_one_at_a_time():
