@@ -95,8 +95,15 @@ def make_env(task: str, params: Params, angle: float, speed: float = EXIT_SPEED,
     import gymnasium
 
     from .. import envs
+    from ..envs.glide import GlideEnv
 
     envs.register()
+    # the study sets the exit itself (angle, speed, opening, duration): the run's own scenario keys go back
+    # to their defaults, keeping those the env reads (a reproduce with --set scenario.speed=9 has its E1 at
+    # 9 m/s and this study at the paper's exit speed, as its report says)
+    ref = Params().scenario
+    params = params.replace(**{f"scenario.{k}": getattr(ref, k) for k in type(ref).__dataclass_fields__
+                               if k not in GlideEnv.scenario_keys})
     return gymnasium.make(f"flyfish_mj/{task}-v0", params=params, full_state=True, exit_angle_deg=angle,
                           exit_speed=speed, initial_wing_deg=initial_wing, ticks_per_step=TICKS_PER_STEP).unwrapped
 
