@@ -38,7 +38,7 @@ from ..physics import breakdown
 from ..physics import geometry as geo
 from ..physics import ground_effect as ge
 from ..physics import layout as L
-from ..physics.added_mass import N_TRI, add_plate_at, wagner_phi_table
+from ..physics.added_mass import N_TRI, add_plate_at, entry_tables
 from ..physics.fins import fin_row, make_fin, make_wing_fin, plate_added_mass_coefficient
 from ..physics.hull import hull_wetted_area, lamb_coefficients, make_hull_strips
 from ..physics.hydrodynamics import ittc57_friction
@@ -267,29 +267,30 @@ def wedge_profile(x):
     return np.asarray(x, float)
 
 
-_WEDGE_TABLE: tuple[list[float], float] | None = None
+def wedge_slope(x):
+    """Returns the wedge profile's slope, 1 (in chine heights per half-breadth)."""
+    return np.ones_like(np.asarray(x, float))
 
 
 def wedge_body(deadrise_deg: float, breadth: float, rho: float, length: float | None = None) -> tuple[list[float], float]:
     """Returns (C, chine height H m) of a long prism of wedge sections in the hull's place: the
-    hull block of a constant section W = breadth/2, H = W tan(beta), and the Wagner table the builder
-    makes from the wedge profile (added_mass.wagner_phi_table) in place of the ellipse's. Viscous
-    hydrodynamics off (the theories are potential flow)."""
-    global _WEDGE_TABLE
-    if _WEDGE_TABLE is None:
-        _WEDGE_TABLE = wagner_phi_table(wedge_profile)
+    hull block of a constant section W = breadth/2, H = W tan(beta), and the entry tables the builder
+    makes from the wedge profile (added_mass.entry_tables: Wagner's phi and MLM's kappa for the aspect
+    H/W = tan(beta), continued past the knuckles on the tangent body) in place of the ellipse's.
+    Viscous hydrodynamics off (the theories are potential flow)."""
     w = 0.5 * breadth
     h = w * math.tan(math.radians(deadrise_deg))
     length = WEDGE_LENGTH_OVER_BREADTH * breadth if length is None else length
     C = body(bodies.body_strips(bodies.prism_profile, length, w, h, WEDGE_STRIPS), length, rho)
-    C = bodies.with_wagner_table(C, *_WEDGE_TABLE)
+    phi, kap, step, nc = entry_tables(wedge_profile, h / w, wedge_slope, knuckle=True)
+    C = bodies.with_wagner_table(C, phi, step, kap, nc)
     C[L.C_HYDRO_ON] = 0.0
     return C, h
 
 
 def wagner_end(C: list[float]) -> float:
-    """Returns the normalised penetration where the Wagner table ends (the chine wets)."""
-    return (int(C[L.C_WAGNER_N]) - 1) * C[L.C_WAGNER_STEP]
+    """Returns the normalised penetration where the Wagner phase ends (the chine wets)."""
+    return (int(C[L.C_WAGNER_NC]) - 1) * C[L.C_WAGNER_STEP]
 
 
 def wedge_cp_samples(deadrise_deg: float, samples: int = WEDGE_SAMPLES) -> np.ndarray:
@@ -301,8 +302,18 @@ def wedge_cp_samples(deadrise_deg: float, samples: int = WEDGE_SAMPLES) -> np.nd
     return np.array([evaluate(C, h * (1.0 - z), (0.0, 0.0, -1.0))[L.O_SLAM_P] / rho for z in zs])
 
 
+def rig_plate_ratio(c: float, rig_length: float) -> float:
+    """Returns the 3-D over 2-D added mass of a wetted rectangle rig_length x 2c: DNV's rectangular-plate
+    coefficient C_A(long / short) (fins.plate_added_mass_coefficient, DNV-RP-H103 Table A-2; C_A -> 1
+    for an infinitely long strip). Water entry of a flat plate (phi = 0 on the free surface) has half
+    the plate's infinite-fluid added mass in 3-D as in 2-D, so the ratio carries over."""
+    two_c = max(2.0 * c, 1e-12)
+    return plate_added_mass_coefficient(max(rig_length, two_c) / min(rig_length, two_c))
+
+
 def wedge_drop(deadrise_deg: float, breadth: float, mass_per_m: float, v0: float, *, rho: float = 1000.0,
-               gravity: float = GRAVITY, t_end: float | None = None, steps: int = 2000) -> dict[str, np.ndarray]:
+               gravity: float = GRAVITY, t_end: float | None = None, steps: int = 2000,
+               rig_length: float | None = None) -> dict[str, np.ndarray]:
     """Returns the time histories of a wedge section (deadrise, breadth m, drop mass per metre kg/m)
     falling keel first into still water, t = 0 at keel contact with downward speed v0: the heave
     equation MuJoCo integrates, (M + M_A33) dw/dt = -M g + F_slam, with M_A33 (O_MA) and the
@@ -311,16 +322,41 @@ def wedge_drop(deadrise_deg: float, breadth: float, mass_per_m: float, v0: float
     t_end: default the model's chine-wetting time x 1.2. Keys: t, z (penetration), v (downward
     speed), force (the water's vertical force per metre, up, N/m: the entry load plus the added
     mass's -M_A33 dw/dt, d(m_a V)/dt in all; what a force gauge on the section reads), m_a (kg/m),
-    chine_height, z_chine."""
+    r (the 3-D factor), chine_height, z_chine.
+
+    rig_length (m): the drop is a rig of that length, not a 2-D section: its added mass is the
+    section's times r = rig_plate_ratio(c, rig_length) of the wetted rectangle (c: Wagner's half width,
+    held at the half beam past the chine) and its entry load is the momentum form of that,
+    r F_slam + (dr/dt) m_a V; the mass per metre stays mass_per_m."""
+    from ..physics import added_mass as am
+
     C, h = wedge_body(deadrise_deg, breadth, rho)
     length = WEDGE_LENGTH_OVER_BREADTH * breadth
     mass = mass_per_m * length
     z_chine = wagner_end(C) * h
+    w = 0.5 * breadth
+
+    def three_d(pen, v):
+        if rig_length is None or pen <= 0.0:
+            return 1.0, 0.0
+        zeta = pen / h
+        if zeta < wagner_end(C):  # Wagner's c = W sqrt(2 phi), c_dot = W dc_hat/dzeta zeta_dot
+            c = w * math.sqrt(2.0 * am.immersion_factor(C, zeta)[0])
+            cdot = w * am.wagner_half_width_rate(C, zeta) * v / h
+        else:
+            c, cdot = w, 0.0
+        e = 1e-6 * w
+        r = rig_plate_ratio(c, rig_length)
+        lo = max(c - e, 0.0)
+        drdc = (rig_plate_ratio(c + e, rig_length) - rig_plate_ratio(lo, rig_length)) / (c + e - lo)
+        return r, drdc * cdot
 
     def rhs(pen, v):
         O = evaluate(C, h - pen, (0.0, 0.0, -v))
-        m = O[L.O_MA + 5]
-        f = O[L.O_SLAM_F + 2] + O[L.O_AM_F + 2]
+        r, rdot = three_d(pen, v)
+        m2 = O[L.O_MA + 5]
+        m = r * m2
+        f = r * (O[L.O_SLAM_F + 2] + O[L.O_AM_F + 2]) + rdot * m2 * v
         dv = (mass * gravity - f) / (mass + m)
         # the water's whole force on the section, up: the entry load and the added-mass inertia -M_A33 dw/dt
         return v, dv, m, f + m * dv
@@ -343,22 +379,45 @@ def wedge_drop(deadrise_deg: float, breadth: float, mass_per_m: float, v0: float
         z += dt / 6.0 * (k1z + 2 * k2z + 2 * k3z + k4z)
         v += dt / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
     return {"t": ts, "z": z_, "v": v_, "force": f_ / length, "m_a": m_ / length, "chine_height": h,
-            "z_chine": z_chine}
+            "z_chine": z_chine, "r": np.array([three_d(p, 1.0)[0] for p in z_])}
 
 
-def von_karman_wagner(t: np.ndarray, deadrise_deg: float, mass_per_m: float, v0: float,
-                      rho: float = 1000.0) -> np.ndarray:
-    """Returns V(t) of von Karman's momentum theorem with Wagner's wedge added mass in closed form,
-    no gravity: (M + k z^2) V = M V0, k = rho pi^3 / (8 tan^2 beta) per metre, t = (z + k z^3 / 3M) / V0
-    (inverted by Newton); valid until the chine wets."""
+def mlm_kappa_wedge(deadrise_deg: float) -> float:
+    """Returns the Modified Logvinovich Model's velocity force on a wedge over Wagner's, closed form
+    (Korobkin 2004): with k = tan(beta), q = c_dot / V = pi / (2k), the pressure is positive on
+    |x| < c sin(theta0), cos(theta0) = [q (1 + k^2) - sqrt(q^2 (1 + k^2)^2 - k^2)] / k^2, and
+    F_v = 2 rho c V^2 [q theta0 - sin(theta0) / 2 - (atanh sin(theta0) - sin(theta0)) / (2 (1 + k^2))]
+    against Wagner's rho pi c q V^2: a constant for the wedge (similarity)."""
+    k = math.tan(math.radians(deadrise_deg))
+    q = 0.5 * math.pi / k
+    u0 = (q * (1.0 + k * k) - math.sqrt(q * q * (1.0 + k * k) ** 2 - k * k)) / (k * k)
+    th0 = math.acos(u0)
+    s0 = math.sin(th0)
+    return 2.0 * (q * th0 - 0.5 * s0 - (math.atanh(s0) - s0) / (2.0 * (1.0 + k * k))) / (math.pi * q)
+
+
+def mlm_drop_closed_form(t: np.ndarray, deadrise_deg: float, mass_per_m: float, v0: float,
+                         rho: float = 1000.0) -> np.ndarray:
+    """Returns V(t) of a wedge section under the kernel's entry model, no gravity, in closed form:
+    (M + m) dV/dt = -kappa m_dot V with Wagner's m = rho pi c^2 / 2, c = (pi / 2) z / tan(beta) and
+    MLM's constant kappa (mlm_kappa_wedge) gives V = V0 (1 + m / M)^(-kappa) (kappa = 1: von Karman's
+    M V0 / (M + m)); t(z) = int_0^z (1 + a s^2)^kappa ds / V0, a = rho pi^3 / (8 tan^2 beta M), by
+    24-point Gauss-Legendre, inverted by Newton; valid until the chine wets."""
     tb = math.tan(math.radians(deadrise_deg))
-    k = rho * math.pi ** 3 / (8.0 * tb * tb)
+    a = rho * math.pi ** 3 / (8.0 * tb * tb * mass_per_m)
+    kap = mlm_kappa_wedge(deadrise_deg)
+    gx, gw = np.polynomial.legendre.leggauss(24)
+
+    def t_of(z):
+        s = 0.5 * z * (gx + 1.0)
+        return 0.5 * z * float(np.sum(gw * (1.0 + a * s * s) ** kap)) / v0
+
     out = np.zeros_like(np.asarray(t, float))
     for i, ti in enumerate(np.asarray(t, float)):
         z = v0 * ti
         for _ in range(60):
-            z -= (z + k * z ** 3 / (3.0 * mass_per_m) - v0 * ti) / (1.0 + k * z * z / mass_per_m)
-        out[i] = mass_per_m * v0 / (mass_per_m + k * z * z)
+            z -= (t_of(z) - ti) * v0 / (1.0 + a * z * z) ** kap
+        out[i] = v0 * (1.0 + a * z * z) ** (-kap)
     return out
 
 
@@ -406,9 +465,9 @@ def case_wedge(drops: bool = True) -> dict[str, Any]:
             "wedge profile f(x) = x instead of the ellipse's. The kernel's robot_loads at each penetration reports "
             "the peak Wagner pressure O_SLAM_P = 1/2 rho c_dot^2 (added_mass_loads); Cp_max = O_SLAM_P / (rho V^2), "
             f"{WEDGE_SAMPLES} penetrations through the Wagner phase, the worst one graded.",
-            "Free drops: (M + M_A33) dw/dt = -M g + F_slam, M_A33 and the momentum-form entry load F_slam "
-            "(-dM_A/dt nu, O_SLAM_F) from robot_loads, RK4 (2000 steps); per metre of section.",
-            f"von Karman checks: no gravity, B = {VK_DROP['breadth']} m, {VK_DROP['mass_per_m']:g} kg/m, "
+            "Free drops: (M + M_A33) dw/dt = -M g + F_slam, M_A33 and the entry load F_slam (-kappa dM_A/dt nu, "
+            "O_SLAM_F: MLM's share kappa of the momentum form) from robot_loads, RK4 (2000 steps); per metre of section.",
+            f"MLM drop checks: no gravity, B = {VK_DROP['breadth']} m, {VK_DROP['mass_per_m']:g} kg/m, "
             f"V0 = {VK_DROP['v0']} m/s, deadrise {', '.join(f'{x:g}' for x in VK_DEADRISES)} deg, until the chine wets.",
             "Zhao et al. 1996 rig: 30 deg, B = 0.50 m, 1.0 m rig (0.2 m measuring section), M = 241 kg, "
             "V0 = 6.15 m/s, rho = 1000 kg/m^3 (not stated), g = 9.81 m/s^2.",
@@ -418,19 +477,19 @@ def case_wedge(drops: bool = True) -> dict[str, Any]:
             "(pi^2 / (8 tan^2 beta) exactly), so only the table's discretisation may differ. 25 % against EIM for "
             "10-40 deg (the case's bound): EIM is exact (numerical, Wang & Faltinsen 2017), and Wagner's "
             "flat-plate linearisation over-predicts it by a few per cent there, diverging below ~5 deg where both "
-            "blow up. Drops: the momentum form must give V = M V0 / (M + m_a) exactly (1e-4: RK4 on a "
-            "piecewise-linear table), the closed-form Wagner/von Karman to 1 % (table discretisation). The drop "
-            "test is not graded: read by eye (+-250 N, +-0.05 m/s), and Wagner is known to over-predict a 30 deg "
-            "wedge's force."),
+            "blow up. Drops: the load kappa m_a_dot V with a wedge's constant kappa must give V = V0 (1 + m_a/M)^-kappa "
+            "exactly (1e-4: RK4 on a piecewise-linear table), the closed-form MLM drop (kappa from Korobkin's closed "
+            "form, Wagner's c) to 1 % (table discretisation). The peak pressure stays Wagner's 1/2 rho c_dot^2: MLM's "
+            "own is further from EIM at 30 deg (+39 %). The drop test is not graded here (the wedge_drop case "
+            "grades it): read by eye (+-250 N, +-0.05 m/s)."),
         "why_differ": (
             "The model is Wagner's theory: it differs from the exact similarity solution by Wagner's own "
             f"{100 * min(eim_band):.0f}-{100 * max(eim_band):.0f} % at 10-40 deg (the linearised free surface "
             "over-predicts the jet root's speed at larger deadrise)."
-            + (f" Drop: Wagner's m_a = rho pi c^2/2 with c = (pi/2) z / tan beta gives "
-               f"{case['drop']['force_ratio_early']:.1f}x the measured force before the chine wets (Zhao et al.'s "
-               "nonlinear solution is lower too; their paper found Wagner high at this deadrise), and after the "
-               "chine wets the model keeps adding mass smoothly (phi -> 1) where the real flow separates from the "
-               "chine and the force collapses." if drops else "")),
+            + (f" Drop: MLM's share of Wagner's momentum-form load gives {case['drop']['force_ratio_early']:.2f}x "
+               "the measured section force before the chine wets (Wagner's alone: 1.73x; their paper found Wagner "
+               "high at this deadrise); past the chine the continued body's force stays above the measured one, "
+               "which falls as the flow separates from the knuckles (the wedge_drop case)." if drops else "")),
     })
     return _finish(case)
 
@@ -441,11 +500,12 @@ def _zhao_series(name: str) -> tuple[np.ndarray, np.ndarray]:
     return np.array([r[1] for r in rows]), np.array([r[2] for r in rows])
 
 
-def _zhao_drop(gravity: float = GRAVITY) -> dict[str, Any]:
-    """Returns wedge_drop of the Zhao et al. rig (30°, its mass per metre of rig length) to 25 ms."""
+def _zhao_drop(gravity: float = GRAVITY, three_d: bool = True) -> dict[str, Any]:
+    """Returns wedge_drop of the Zhao et al. rig (30°, its mass per metre of rig length) to 25 ms: the
+    1.0 m rig in 3-D (rig_plate_ratio) or, three_d=False, its section in 2-D."""
     z = ZHAO
     return wedge_drop(z["deadrise_deg"], z["breadth"], z["mass"] / z["rig_length"], z["v0"], rho=z["rho"],
-                      gravity=gravity, t_end=0.025, steps=2500)
+                      gravity=gravity, t_end=0.025, steps=2500, rig_length=z["rig_length"] if three_d else None)
 
 
 def _wedge_drops(checks: list[dict[str, Any]]) -> dict[str, Any]:
@@ -455,20 +515,21 @@ def _wedge_drops(checks: list[dict[str, Any]]) -> dict[str, Any]:
         r = wedge_drop(b, VK_DROP["breadth"], VK_DROP["mass_per_m"], VK_DROP["v0"], rho=VK_DROP["rho"],
                        gravity=0.0)
         wag = r["z"] < r["z_chine"]
-        same = VK_DROP["mass_per_m"] * VK_DROP["v0"] / (VK_DROP["mass_per_m"] + r["m_a"])
-        closed = von_karman_wagner(r["t"][wag], b, VK_DROP["mass_per_m"], VK_DROP["v0"], VK_DROP["rho"])
-        vk.append({"deadrise_deg": b, "t_chine_s": float(r["t"][wag][-1]),
+        kap = mlm_kappa_wedge(b)
+        same = VK_DROP["v0"] * (1.0 + r["m_a"] / VK_DROP["mass_per_m"]) ** (-kap)
+        closed = mlm_drop_closed_form(r["t"][wag], b, VK_DROP["mass_per_m"], VK_DROP["v0"], VK_DROP["rho"])
+        vk.append({"deadrise_deg": b, "kappa": kap, "t_chine_s": float(r["t"][wag][-1]),
                    "v_at_chine_m_s": float(r["v"][wag][-1]),
-                   "err_same_m_a": float(np.max(np.abs(r["v"] / same - 1.0))),
+                   "err_same_m_a": float(np.max(np.abs(r["v"][wag] / same[wag] - 1.0))),
                    "err_closed_form": float(np.max(np.abs(r["v"][wag] / closed - 1.0)))})
-    checks.append(_check("free drop, no gravity: V vs von Karman V0 M/(M + m_a) with the kernel's m_a",
-                         [p["err_same_m_a"] for p in vk], 1e-4, "the momentum-form load is d(m_a V)/dt",
-                         headline=False))
-    checks.append(_check("free drop, no gravity: V vs closed-form Wagner + von Karman (Wagner phase)",
-                         [p["err_closed_form"] for p in vk], 0.01, "the wedge table inside immersion_factor",
+    checks.append(_check("free drop, no gravity: V vs V0 (1 + m_a/M)^-kappa with the kernel's m_a (Wagner phase)",
+                         [p["err_same_m_a"] for p in vk], 1e-4,
+                         "the entry load is kappa m_a_dot V, kappa MLM's constant on a wedge", headline=False))
+    checks.append(_check("free drop, no gravity: V vs the closed-form MLM drop (Wagner's c, MLM's kappa)",
+                         [p["err_closed_form"] for p in vk], 0.01, "the wedge tables inside the kernel",
                          headline=False))
     z = ZHAO
-    rig, nog = _zhao_drop(), _zhao_drop(gravity=0.0)
+    rig, nog = _zhao_drop(three_d=False), _zhao_drop(gravity=0.0, three_d=False)
     wag = nog["z"] < nog["z_chine"]
     tf, fm = _zhao_series("force_meas_N")
     tn, fn = _zhao_series("force_nonlinear_N")
@@ -503,67 +564,78 @@ def _wedge_drops(checks: list[dict[str, Any]]) -> dict[str, Any]:
 WEDGE_DROP_TOLERANCE = 0.10  # the case's bound on the drop velocity, 2.5-25 ms
 
 
-def retired_continuation(p0: float, hm0: float, s):
-    """Returns the cubic Hermite the immersion factor used past the Wagner table before the monotone
-    continuation replaced it (value p0 and h x slope hm0 at s = 0, 1 with zero slope at s = 1): for
-    the figure and the record only; it overshoots where hm0 > 3 (1 - p0)."""
-    s = np.asarray(s, float)
-    return (2 * s ** 3 - 3 * s ** 2 + 1) * p0 + (s ** 3 - 2 * s ** 2 + s) * hm0 + (3 * s ** 2 - 2 * s ** 3)
+def _integrated_force_velocity(t_out, tf, ff, per_m: float, mass_per_m: float, v0: float) -> np.ndarray:
+    """Returns V(t_out) of a drop under a given section force (tf s, ff N on a section of per_m m):
+    V = V0 + g t - int F / (per_m M) dt (trapezoid on a 10 us grid): what that force would do to the
+    rig if every metre of it carried it (2-D)."""
+    ft = np.linspace(0.0, float(t_out[-1]), 2501)
+    f = np.interp(ft, tf, ff) / per_m
+    v = v0 + GRAVITY * ft - np.concatenate([[0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(ft))]) / mass_per_m
+    return np.interp(t_out, ft, v)
 
 
 def case_wedge_drop() -> dict[str, Any]:
     """Returns the case: the 30 deg wedge of Zhao et al. 1996 dropped at 6.15 m/s, its velocity
-    2.5-25 ms against the measured one, through the chine wetting (the immersion factor's
-    continuation past the Wagner table); with what bounds the model's error (ungraded)."""
+    2.5-25 ms against the measured one, through the chine wetting: the kernel's entry load (MLM share
+    kappa of the momentum form; past the knuckles the tangent fictitious-body continuation) on the
+    1.0 m x 0.5 m rig with its 3-D factor (rig_plate_ratio), graded; the 2-D section beside it."""
     from ..physics import added_mass as am
     from .validate_common import _table
 
     z = ZHAO
     m_per_m = z["mass"] / z["rig_length"]
-    rig = _zhao_drop()
+    rig, sec2 = _zhao_drop(), _zhao_drop(three_d=False)
     zd = read_data("zhao1996_wedge_drop_digitised.csv")
     tv, vm = _zhao_series("velocity_meas_m_s")
     tf, fm = _zhao_series("force_meas_N")
+    tn, fn = _zhao_series("force_nonlinear_N")
     graded = tv >= 0.0025 - 1e-12
-    t, v, m_a = rig["t"], rig["v"], rig["m_a"]
+    t, v = rig["t"], rig["v"]
     wag = rig["z"] < rig["z_chine"]
-    i_c = int(np.nonzero(wag)[0][-1])  # the last step before the chine wets
-    t_c, v_c, m_c = float(t[i_c]), float(v[i_c]), float(m_a[i_c])
-    # bound: the added mass frozen at its chine value once the chine wets (the flow leaving the knuckles):
-    # then only gravity acts, dV/dt = M g / (M + m_c)
-    v_frozen = np.where(t <= t_c, v, v_c + m_per_m * GRAVITY / (m_per_m + m_c) * (t - t_c))
-    f_sec = rig["force"] * z["section_length"]
+    t_c = float(t[int(np.nonzero(wag)[0][-1])])  # the last step before the chine wets
+    f_sec, f_sec2 = rig["force"] * z["section_length"], sec2["force"] * z["section_length"]
+    v_meas_f = _integrated_force_velocity(tv[graded], tf, fm, z["section_length"], m_per_m, z["v0"])
+    v_nl_f = _integrated_force_velocity(tv[graded], tn, fn, z["section_length"], m_per_m, z["v0"])
     pts = []
-    for tt, vv in zip(tv[graded], vm[graded]):
-        pts.append({"t_s": float(tt), "v_meas_m_s": float(vv), "v_model_m_s": float(np.interp(tt, t, v)),
-                    "v_frozen_m_s": float(np.interp(tt, t, v_frozen)),
-                    "force_meas_N": float(np.interp(tt, tf, fm)), "force_model_N": float(np.interp(tt, t, f_sec)),
-                    "wagner_phase": bool(tt <= t_c)})
-    for q in pts:
-        q["rel_error"] = q["v_model_m_s"] / q["v_meas_m_s"] - 1.0
-        q["rel_error_frozen"] = q["v_frozen_m_s"] / q["v_meas_m_s"] - 1.0
+    for k, (tt, vv) in enumerate(zip(tv[graded], vm[graded])):
+        q = {"t_s": float(tt), "v_meas_m_s": float(vv), "v_model_m_s": float(np.interp(tt, t, v)),
+             "v_2d_m_s": float(np.interp(tt, sec2["t"], sec2["v"])),
+             "v_meas_force_2d_m_s": float(v_meas_f[k]), "v_nonlinear_force_2d_m_s": float(v_nl_f[k]),
+             "force_meas_N": float(np.interp(tt, tf, fm)), "force_model_N": float(np.interp(tt, t, f_sec)),
+             "force_2d_N": float(np.interp(tt, sec2["t"], f_sec2)), "force_nonlinear_N": float(np.interp(tt, tn, fn)),
+             "r_3d": float(np.interp(tt, t, rig["r"])), "wagner_phase": bool(tt <= t_c)}
+        for key, name in (("rel_error", "v_model_m_s"), ("rel_error_2d", "v_2d_m_s"),
+                          ("rel_error_meas_force_2d", "v_meas_force_2d_m_s"),
+                          ("rel_error_nonlinear_force_2d", "v_nonlinear_force_2d_m_s")):
+            q[key] = q[name] / q["v_meas_m_s"] - 1.0
+        pts.append(q)
     early = [q for q in pts if q["t_s"] <= 0.0075]
-    force_ratio_early = float(np.mean([q["force_model_N"] / q["force_meas_N"] for q in early]))
-    # the continuation on the wedge's own table: new (monotone) vs the retired Hermite
+    force_ratio_early = float(np.mean([q["force_2d_N"] / q["force_meas_N"] for q in early]))
+    # the wedge's entry tables: phi (Wagner, then the continued body) and kappa (MLM's share)
     C, h = wedge_body(z["deadrise_deg"], z["breadth"], z["rho"])
-    off, n, step = int(C[L.C_WAGNER_OFF]), int(C[L.C_WAGNER_N]), C[L.C_WAGNER_STEP]
-    zw = (n - 1) * step
-    hh = am.ZETA_DEEP - zw
-    p0, hm0 = C[off + n - 1], hh * (C[off + n - 1] - C[off + n - 2]) / step
-    zeta = np.linspace(0.0, am.ZETA_DEEP + 0.3, 400)
+    zw = wagner_end(C)
+    z_end = (int(C[L.C_WAGNER_N]) - 1) * C[L.C_WAGNER_STEP]
+    zeta = np.linspace(0.0, z_end + 0.3, 400)
     phi = [am.immersion_factor(C, x)[0] for x in zeta]
-    sfrac = np.clip((zeta - zw) / hh, 0.0, 1.0)
-    retired = np.where(zeta < zw, phi, np.where(zeta >= am.ZETA_DEEP, 1.0, retired_continuation(p0, hm0, sfrac)))
+    kap = [am.entry_kappa(C, x) for x in zeta]
     checks = [
-        _check("Zhao et al. 1996 drop velocity, 2.5-25 ms", [q["rel_error"] for q in pts], WEDGE_DROP_TOLERANCE),
-        _check("the same before the model's chine wets (Wagner's theory alone)",
-               [q["rel_error"] for q in pts if q["wagner_phase"]], WEDGE_DROP_TOLERANCE, graded=False),
-        _check("bound: the added mass frozen at its chine value once the chine wets (flow separating at the "
-               "knuckles)", [q["rel_error_frozen"] for q in pts], WEDGE_DROP_TOLERANCE, graded=False),
+        _check("Zhao et al. 1996 drop velocity, 2.5-25 ms: the 1.0 m rig (MLM + tangent continuation, DNV plate "
+               "3-D factor)", [q["rel_error"] for q in pts], WEDGE_DROP_TOLERANCE),
+        _check("the same, the section in 2-D (no 3-D factor)", [q["rel_error_2d"] for q in pts],
+               WEDGE_DROP_TOLERANCE, graded=False),
+        _check("the rig, before its chine wets", [q["rel_error"] for q in pts if q["wagner_phase"]],
+               WEDGE_DROP_TOLERANCE, graded=False),
+        _check("reference: the measured section force on every metre of the rig (2-D), integrated",
+               [q["rel_error_meas_force_2d"] for q in pts], WEDGE_DROP_TOLERANCE, graded=False),
+        _check("reference: Zhao et al.'s nonlinear 2-D force on every metre, integrated",
+               [q["rel_error_nonlinear_force_2d"] for q in pts], WEDGE_DROP_TOLERANCE, graded=False),
     ]
     rows = [[f"{1e3 * q['t_s']:.1f}", f"{q['v_meas_m_s']:.2f}", f"{q['v_model_m_s']:.3f}", _pct(q["rel_error"]),
-             f"{q['v_frozen_m_s']:.3f}", _pct(q["rel_error_frozen"]), f"{q['force_meas_N']:.0f}",
-             f"{q['force_model_N']:.0f}", "Wagner" if q["wagner_phase"] else "past the chine"] for q in pts]
+             f"{q['v_2d_m_s']:.3f}", _pct(q["rel_error_2d"]), f"{q['r_3d']:.3f}", f"{q['force_meas_N']:.0f}",
+             f"{q['force_2d_N']:.0f}", f"{q['force_model_N']:.0f}", "Wagner's c" if q["wagner_phase"] else "past the chine"]
+            for q in pts]
+    i25 = pts[-1]
+    ipk = max((q for q in pts if q["wagner_phase"]), key=lambda q: q["force_meas_N"])
     case = {
         "case": "wedge_drop",
         "title": "the 30 deg wedge drop of Zhao, Faltinsen & Aarsnes 1996 through the chine wetting",
@@ -571,37 +643,40 @@ def case_wedge_drop() -> dict[str, Any]:
         "conditions": [
             "Zhao et al. 1996 rig: 30 deg deadrise with knuckles, B = 0.50 m, 1.0 m rig (0.2 m measuring section), "
             "M = 241 kg, V0 = 6.15 m/s, rho = 1000 kg/m^3 (not stated), g = 9.81 m/s^2",
-            "model: a long prism of wedge sections in the hull's place (its Wagner table from the wedge profile "
-            "f(x) = x), (M + M_A33) dw/dt = -M g + F_slam with M_A33 and the momentum-form entry load from the "
-            "kernel's robot_loads, RK4 (2500 steps of 10 us); per metre of section (2-D)",
-            f"past the chine (zeta = {zw:.4f} chine heights, phi = {p0:.2f}) the immersion factor rises monotonically "
-            f"to the deep value at zeta = {am.ZETA_DEEP:g}: 1 - (1 - p0)(1 - s)^a, a = {hm0 / (1 - p0):.2f} for this "
-            "table (the previous cubic Hermite overshot to "
-            f"{float(np.max(retired)):.2f})"],
+            "section: a long prism of wedge sections in the hull's place, its entry tables from the wedge profile "
+            "f(x) = x (added_mass.entry_tables: Wagner's immersion factor phi and MLM's share kappa of the entry "
+            f"load; past the knuckles at zeta = {zw:.4f} chine heights the tangent fictitious-body continuation, "
+            f"phi reaching the deep value at zeta = {z_end:.3f}); (M + M_A33) dw/dt = -M g + F_slam with M_A33 and "
+            "the entry load from the kernel's robot_loads, RK4 (2500 steps of 10 us); per metre",
+            "rig: the section's added mass times r = C_A(L / 2c) (DNV's rectangular plate, the wetted rectangle "
+            "L x 2c, c Wagner's half width, held at c = B/2 past the chine), its entry load r F_slam + (dr/dt) m_a V "
+            f"(r = {min(q['r_3d'] for q in pts):.3f} at the chine)"],
         "checks": checks, "points": pts,
-        "t_chine_wet_s": t_c, "m_a_at_chine_kg_m": m_c, "m_a_end_kg_m": float(m_a[-1]),
+        "t_chine_wet_s": t_c, "m_a_end_kg_m": float(rig["m_a"][-1]),
         "force_ratio_early": force_ratio_early, "peak_force_model_N": float(np.max(f_sec)),
+        "peak_force_2d_N": float(np.max(f_sec2)), "t_peak_2d_s": float(sec2["t"][int(np.argmax(f_sec2))]),
         "t_peak_model_s": float(t[int(np.argmax(f_sec))]), "peak_force_meas_N": float(np.max(fm)),
         "t_peak_meas_s": float(tf[int(np.argmax(fm))]),
-        "continuation": {"zeta": zeta.tolist(), "phi": phi, "phi_retired": retired.tolist(), "zeta_chine": zw},
-        "history": {"t": t[::10].tolist(), "v": v[::10].tolist(), "v_frozen": v_frozen[::10].tolist(),
-                    "force_section_N": f_sec[::10].tolist(), "m_a": m_a[::10].tolist()},
-        "tables_md": _table(["t ms", "V measured", "V model", "error", "V frozen at chine", "error",
-                             "F measured N", "F model N", "phase"], rows),
+        "tables": {"zeta": zeta.tolist(), "phi": phi, "kappa": kap, "zeta_chine": zw, "zeta_end": z_end},
+        "history": {"t": t[::10].tolist(), "v": v[::10].tolist(), "v_2d": sec2["v"][::10].tolist(),
+                    "force_section_N": f_sec[::10].tolist(), "force_section_2d_N": f_sec2[::10].tolist(),
+                    "m_a": rig["m_a"][::10].tolist()},
+        "tables_md": _table(["t ms", "V measured", "V rig 3-D", "error", "V 2-D", "error", "r 3-D",
+                             "F measured N", "F 2-D N", "F rig mean N", "phase"], rows),
         "tolerance_reason": "The case's bound: 10 % on the velocity, 2.5-25 ms (the data: +-0.05 m/s read by eye).",
         "why_differ": (
-            f"Two things, neither a free parameter. (1) Before the chine wets (model: {1e3 * t_c:.1f} ms) the model is "
-            f"Wagner's theory, which over-predicts a 30 deg wedge's force: {force_ratio_early:.2f}x the measured force "
-            "at 2.5-7.5 ms (Zhao et al.'s own nonlinear solution is also above their measurement), so the section "
-            f"slows too fast: the velocity error already reaches "
-            f"{100 * max((abs(q['rel_error']) for q in pts if q['wagner_phase']), default=0.0):.1f} % by the chine "
-            f"wetting. (2) Past the chine the model's section keeps gaining added mass, {m_c:.0f} -> {float(m_a[-1]):.0f} "
-            "kg/m by 25 ms (phi 1/2 -> 1, monotone now), where the real flow separates at the knuckles and the "
-            f"measured force collapses ({float(np.max(fm)):.0f} N at {1e3 * float(tf[int(np.argmax(fm))]):.1f} ms to "
-            f"{float(fm[-1]):.0f} N at 25 ms); with the added mass frozen at the chine the 25 ms error is "
-            f"{100 * pts[-1]['rel_error_frozen']:+.1f} % (its largest, {100 * checks[2]['max_rel_error']:.1f} % just past "
-            "the chine, is the deficit the Wagner phase left). The robot's elliptic hull has no knuckle: its sections keep their continuation "
-            "(the cubic Hermite, unchanged: monotone there)."),
+            f"Before the chine (model: {1e3 * t_c:.1f} ms) the section's MLM force is {force_ratio_early:.2f}x the "
+            "measured one at 2.5-7.5 ms (Wagner's was 1.73x); past it the continued body keeps a force "
+            f"({i25['force_2d_N']:.0f} N at 25 ms, measured {i25['force_meas_N']:.0f} N, Zhao et al.'s nonlinear "
+            f"{i25['force_nonlinear_N']:.0f} N). In 2-D that leaves {_pct(i25['rel_error_2d'])} at 25 ms; the measured "
+            f"force itself on every metre of the rig gives {_pct(i25['rel_error_meas_force_2d'])}, the nonlinear one "
+            f"{_pct(i25['rel_error_nonlinear_force_2d'])}: the rig loses less momentum than a 2-D section, which "
+            f"the plate's 3-D factor (r down to {min(q['r_3d'] for q in pts):.3f} at the chine) gives it: "
+            f"{_pct(i25['rel_error'])} at 25 ms. Part of that agreement is cancellation: r is the rig's mean, "
+            "so the model's mean force per metre is below the centre section's measurement before the chine "
+            f"({ipk['force_model_N']:.0f} N against {ipk['force_meas_N']:.0f} N at {1e3 * ipk['t_s']:.1f} ms; the "
+            "measured momentum deficit says about 13 % less than 2-D, r takes off up to 24 %), and the continued "
+            "body's force past the chine is above the measured one."),
     }
     return _finish(case)
 
@@ -609,14 +684,14 @@ def case_wedge_drop() -> dict[str, Any]:
 def figure_wedge_drop(case):
     plt = _plt()
     fig, axs = plt.subplots(1, 3, figsize=(15, 4.3))
-    c = case["continuation"]
+    c = case["tables"]
     ax = axs[0]
-    ax.plot(c["zeta"], c["phi_retired"], "C3--", lw=1.2, label="before: cubic Hermite (overshoots)")
-    ax.plot(c["zeta"], c["phi"], "C0-", lw=1.8, label="now: monotone C¹ continuation")
+    ax.plot(c["zeta"], c["phi"], "C0-", lw=1.8, label="φ = m_a / deep (Wagner, then the continued body)")
+    ax.plot(c["zeta"], c["kappa"], "C1-", lw=1.8, label="κ = F_MLM / F_Wagner")
     ax.axvline(c["zeta_chine"], color="0.5", ls=":", lw=1)
-    ax.text(c["zeta_chine"] + 0.04, 0.1, "chine wets", fontsize=8, color="0.3")
-    ax.set(xlabel="penetration ζ (chine heights)", ylabel="immersion factor φ = m_a / deep",
-           title="30° wedge: Wagner, then to the deep value")
+    ax.text(c["zeta_chine"] + 0.02, 0.1, "chine wets", fontsize=8, color="0.3")
+    ax.set(xlabel="penetration ζ (chine heights)", ylabel="table value",
+           title="30° wedge: entry tables", ylim=(0.0, 1.05))
     ax.legend(fontsize=8, loc="lower right")
     h = case["history"]
     t = np.array(h["t"]) * 1e3
@@ -626,14 +701,17 @@ def figure_wedge_drop(case):
     ax = axs[1]
     ax.fill_between(tp, 0.9 * vm, 1.1 * vm, color="0.85", label="measured ±10 % (tolerance)")
     ax.plot(tp, vm, "ko", label="Zhao et al. 1996 measured (read by eye)")
-    ax.plot(t, h["v"], "C0-", label="model")
-    ax.plot(t, h["v_frozen"], "C2--", lw=1, label="model, m_a frozen at the chine (bound)")
+    ax.plot(t, h["v"], "C0-", label="model: the rig (3-D factor)")
+    ax.plot(t, h["v_2d"], "C3--", lw=1.2, label="model: the section in 2-D")
+    ax.plot(tp, [q["v_meas_force_2d_m_s"] for q in pts], "C2:", lw=1.2, label="measured force × rig length")
     ax.axvline(case["t_chine_wet_s"] * 1e3, color="0.5", ls=":", lw=1)
     ax.set(xlabel="time after keel contact (ms)", ylabel="drop velocity (m/s)", title="velocity", ylim=(3.5, 6.4))
     ax.legend(fontsize=7, loc="lower left")
     ax = axs[2]
-    ax.plot(t, h["force_section_N"], "C0-", label="model (0.2 m section)")
-    ax.plot(tp, [q["force_meas_N"] for q in pts], "ko", label="measured")
+    ax.plot(t, h["force_section_2d_N"], "C3--", lw=1.2, label="model 2-D (0.2 m section)")
+    ax.plot(t, h["force_section_N"], "C0-", label="model rig mean × 0.2 m")
+    ax.plot(tp, [q["force_nonlinear_N"] for q in pts], "C2:", label="Zhao et al. nonlinear 2-D")
+    ax.plot(tp, [q["force_meas_N"] for q in pts], "ko", label="measured (centre section)")
     ax.axvline(case["t_chine_wet_s"] * 1e3, color="0.5", ls=":", lw=1)
     ax.set(xlabel="time after keel contact (ms)", ylabel="vertical force (N)", title="force on the measuring section")
     ax.legend(fontsize=7)
@@ -978,7 +1056,7 @@ def figure_wedge(case: dict[str, Any]):
     t = np.array(h["t"]) * 1e3
     dp = dr["points"]
     ax = axs[1]
-    ax.plot(t, h["force_section_N"], "C0-", label="model (Wagner m_a, momentum form)")
+    ax.plot(t, h["force_section_N"], "C0-", label="model 2-D (MLM share of Wagner's momentum form)")
     meas = [q for q in dp if q["force_meas_N"] is not None]
     ax.plot([q["t_s"] * 1e3 for q in meas], [q["force_meas_N"] for q in meas], "ko",
             label="Zhao et al. 1996 measured (read by eye)")
@@ -996,8 +1074,8 @@ def figure_wedge(case: dict[str, Any]):
     tt = np.array(h["t"])
     wag = tt <= dr["t_chine_wet_s"]
     z = ZHAO
-    ax.plot(tt[wag] * 1e3, von_karman_wagner(tt[wag], z["deadrise_deg"], z["mass"] / z["rig_length"], z["v0"],
-                                             z["rho"]), "C1--", lw=1, label="von Kármán + Wagner closed form (no g)")
+    ax.plot(tt[wag] * 1e3, mlm_drop_closed_form(tt[wag], z["deadrise_deg"], z["mass"] / z["rig_length"], z["v0"],
+                                                z["rho"]), "C1--", lw=1, label="MLM drop, closed form (no g)")
     ax.plot([q["t_s"] * 1e3 for q in dp], [q["v_meas_m_s"] for q in dp], "ko", label="Zhao et al. measured")
     ax.set(xlabel="time after keel contact (ms)", ylabel="drop velocity (m/s)", title="velocity history",
            ylim=(3.6, 6.3))
@@ -1153,11 +1231,13 @@ def _case_tables(c: dict[str, Any]) -> str:
                           _pct(p["rel_error_eim"]), _pct(p["rel_error_com"])] for p in c["points"]]))
         dr = c.get("drop")
         if dr:
-            s.append("\n**Free drops against von Karman** (no gravity, until the chine wets):\n")
-            s.append(_table(["deadrise deg", "chine wets ms", "V there m/s", "vs V0 M/(M + m_a)", "vs closed form"],
-                            [[_fmt(q["deadrise_deg"]), f"{q['t_chine_s'] * 1e3:.2f}", f"{q['v_at_chine_m_s']:.3f}",
+            s.append("\n**Free drops against the closed-form MLM drop** (no gravity, until the chine wets):\n")
+            s.append(_table(["deadrise deg", "kappa (closed form)", "chine wets ms", "V there m/s",
+                             "vs V0 (1 + m_a/M)^-kappa", "vs closed form"],
+                            [[_fmt(q["deadrise_deg"]), f"{q['kappa']:.4f}", f"{q['t_chine_s'] * 1e3:.2f}",
+                              f"{q['v_at_chine_m_s']:.3f}",
                               f"{q['err_same_m_a']:.1e}", f"{q['err_closed_form']:.1e}"] for q in dr["von_karman"]]))
-            s.append(f"\n**Free drop of Zhao et al. 1996** (ungraded). Model chine wetting at "
+            s.append(f"\n**Free drop of Zhao et al. 1996** (ungraded; the section in 2-D). Model chine wetting at "
                      f"{dr['t_chine_wet_s'] * 1e3:.1f} ms; model peak section force {dr['peak_force_model_N']:.0f} N at "
                      f"{dr['t_peak_model_s'] * 1e3:.1f} ms vs measured {dr['peak_force_meas_N']:.0f} N at "
                      f"{dr['t_peak_meas_s'] * 1e3:.1f} ms; model / measured force before the chine wets (2.5-7.5 ms) "
@@ -1256,8 +1336,8 @@ def _verdict(c: dict[str, Any]) -> str:
     if name == "wedge_slamming":
         worst = max(c["points"], key=lambda p: abs(p["rel_error_asm"]))
         return (f"The kernel's peak pressure is Wagner's to {100 * abs(worst['rel_error_asm']):.2f} % (worst at "
-                f"{worst['deadrise_deg']:g} deg) and within the exact solution's bound for 10-40 deg; the momentum-form "
-                "load and the wedge's added mass follow von Karman.")
+                f"{worst['deadrise_deg']:g} deg) and within the exact solution's bound for 10-40 deg; the entry load "
+                "(MLM's share of the momentum form) follows the closed-form MLM drop.")
     if name == "ground_effect":
         st, d = c["model_stats"], c["default_model"]
         o = [m for m in st if m != d][0]
