@@ -90,21 +90,25 @@ def open_policy(opening_deg: float) -> np.ndarray:
 
 
 # -- episodes --------------------------------------------------------------------------------------
+def study_params(params: Params) -> Params:
+    """The study sets the exit itself (angle, speed, opening, duration): the run's own scenario keys
+    go back to their defaults, keeping those the envs read (a reproduce with --set scenario.speed=9
+    has its E1 at 9 m/s and this study at the paper's exit speed, as its report says)."""
+    from ..envs.glide import GlideEpisodes
+
+    ref = Params().scenario
+    return params.replace(**{f"scenario.{k}": getattr(ref, k) for k in type(ref).__dataclass_fields__
+                             if k not in GlideEpisodes.scenario_keys})
+
+
 def make_env(task: str, params: Params, angle: float, speed: float = EXIT_SPEED, initial_wing: float = 90.0):
     """Returns the unwrapped env of task ("Glide" or "Escape") from a fixed exit, full state."""
     import gymnasium
 
     from .. import envs
-    from ..envs.glide import GlideEnv
 
     envs.register()
-    # the study sets the exit itself (angle, speed, opening, duration): the run's own scenario keys go back
-    # to their defaults, keeping those the env reads (a reproduce with --set scenario.speed=9 has its E1 at
-    # 9 m/s and this study at the paper's exit speed, as its report says)
-    ref = Params().scenario
-    params = params.replace(**{f"scenario.{k}": getattr(ref, k) for k in type(ref).__dataclass_fields__
-                               if k not in GlideEnv.scenario_keys})
-    return gymnasium.make(f"flyfish_mj/{task}-v0", params=params, full_state=True, exit_angle_deg=angle,
+    return gymnasium.make(f"flyfish_mj/{task}-v0", params=study_params(params), full_state=True, exit_angle_deg=angle,
                           exit_speed=speed, initial_wing_deg=initial_wing, ticks_per_step=TICKS_PER_STEP).unwrapped
 
 
@@ -174,7 +178,7 @@ def batch_rollouts(task: str, params: Params, starts: list[dict[str, float]], ac
             return [o for f in parts for o in f.result()]
     cls = {"Glide": GlideEpisodes, "Escape": EscapeEpisodes}[task]
     s0 = starts[0]
-    core = cls(n, env_name=f"{task}Env", params=params, full_state=True, exit_angle_deg=s0["exit_angle_deg"],
+    core = cls(n, env_name=f"{task}Env", params=study_params(params), full_state=True, exit_angle_deg=s0["exit_angle_deg"],
                exit_speed=EXIT_SPEED, initial_wing_deg=s0["initial_wing_deg"], ticks_per_step=TICKS_PER_STEP)
     groups: dict[tuple, list[int]] = {}
     for k, st in enumerate(starts):
