@@ -137,6 +137,10 @@ class McapLogger:
         finally:
             self._release()
 
+    def ticks_to_next(self, step: int) -> int:
+        """Returns how many ticks after tick `step` the next sample is (its step() does nothing between)."""
+        return self._every - step % self._every
+
     def step(self, run) -> None:
         """Logs a sample every N control ticks (N = round(control rate / log rate))."""
         if run.step % self._every:
@@ -349,6 +353,7 @@ class McapLogger:
     def _tick(self, run, last) -> None:
         """Buffers one sample (arrows every K-th); encodes the batch when it is full."""
         self._last_step, self._last_t = run.step, float(run.data.time)
+        run.place_rays()
         full = self._batch.add(run.data, last, run.controller, self._ticks % self._arrow_every == 0,
                                self._ticks % self._water_every == 0)
         self._ticks += 1

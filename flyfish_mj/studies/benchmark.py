@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 import mujoco
+import numpy as np
 
 from ..params import Params
 from ..sim.callback import FluidCallback, bare_model, loads_for_model
@@ -159,6 +160,8 @@ def run_bench(params: Params, steps: int = 4000, progress: bool = True, compile_
         ("waves: a sea state against still water", lambda: waves_cost(params, steps)),
         ("glide real-time factor", lambda: glide_speed(glide)),
         ("glides a second, 1 and 2 workers", lambda: sweep_throughput(glide)),
+        ("the batch engine against bare MuJoCo, 2 threads", lambda: batch_speed(glide)),
+        ("the vector env against Hopper-v5", lambda: vector_env_speed(params)),
         ("MCAP logging", lambda: mcap_logging(params)),
         ("rendering", lambda: rendering(params)),
     ]
@@ -216,7 +219,8 @@ def waves_cost(params: Params, steps: int) -> dict[str, Any]:
 
 def mcap_logging(params: Params) -> dict[str, Any]:
     """Returns the cost of MCAP logging at the default log rate (flyfish_mj.mcap.rate: 50 Hz):
-    best-of-3 interleaved wall times and their ratio."""
+    best-of-5 interleaved wall times and their ratio (the runs log one design: its MJCF text,
+    attached to every log, is made once, as for the runs of one design in reproduce)."""
     from ..mcap.logger import McapLogger
     from ..mcap.rate import default_rate
 
@@ -224,7 +228,7 @@ def mcap_logging(params: Params) -> dict[str, Any]:
     size = 0
     with tempfile.TemporaryDirectory() as td:
         path = Path(td) / "bench.mcap"
-        for _ in range(3):
+        for _ in range(5):
             t0 = time.perf_counter()
             simulate(params)
             plain.append(time.perf_counter() - t0)
@@ -303,3 +307,239 @@ def sweep_throughput(glide: Params, rounds: int = 2, n_runs: int = 40) -> dict[s
     rate = {n: len(plan.first) / best[n] for n in pools}
     return {"glides_per_s_1_worker": round(rate[1], 1), "glides_per_s_2_workers": round(rate[2], 1),
             "sweep_speedup_2_vs_1": round(rate[2] / rate[1], 3), "sweep_glides_timed": len(plan.first)}
+
+
+BATCH_GLIDES = 64  # glides of the batch figure (discharge angles 34 .. 36 deg, one batch of worlds each thread)
+BATCH_THREADS = 2
+
+
+def _glide_params(glide: Params, n: int) -> list[Params]:
+    a0 = glide.scenario.discharge_angle
+    return [glide.replace(**{"scenario.discharge_angle": round(a0 - 1.0 + 2.0 * i / (n - 1), 6)}) for i in range(n)]
+
+
+def batch_speed(glide: Params, n: int = BATCH_GLIDES, rounds: int = 3) -> dict[str, Any]:
+    """Returns the batch engine's glides a second against bare MuJoCo's on the same threads.
+
+    batch_glides_per_s: n glides of `glide` (34 .. 36 deg) run to their end by simulate_many on
+    BATCH_THREADS threads (a sub-batch each: controllers, metrics, events, checks, the fluid
+    hook), wall time. bare_glides_per_s: the same steps — each world's steps near the water at
+    sim.timestep, through the entry at sim.entry_timestep and in air at sim.air_timestep, as many
+    as its glide took — by plain MuJoCo
+    (mj_step on the model without its fluid constants, mjcb_passive empty: no hook) from the
+    glides' start states, called from compiled code (no Python per step) on the same threads.
+    batch_efficiency: their ratio (1 = the batch engine costs what the bare steps cost). Rounds
+    interleaved, best of each kept."""
+    import threading
+
+    from ..sim import engine, native
+    from ..sim.simulate import simulate_many
+
+    params = _glide_params(glide, n)
+    simulate_many(params[:4], threads=BATCH_THREADS)  # warm: the kernel, the stepper, the design
+    native.install()
+    stepper = native.stepper()
+    w = engine.Worlds(params)
+    w.start()  # the start states, for the bare steps
+    design = w.designs[0]
+    bare = {"water": bare_model(design.water), "air": bare_model(design.air), "entry": bare_model(design.entry)}
+    starts = [mujoco.MjData(design.model) for _ in range(n)]
+    for d, src in zip(starts, w.data):
+        mujoco.mj_copyData(d, design.model, src)
+    batch_wall, bare_wall = math.inf, math.inf
+    results = None
+    parts = [list(range(j * n // BATCH_THREADS, (j + 1) * n // BATCH_THREADS)) for j in range(BATCH_THREADS)]
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        results = simulate_many(params, threads=BATCH_THREADS, chunk=math.ceil(n / BATCH_THREADS))
+        batch_wall = min(batch_wall, time.perf_counter() - t0)
+        assert all(r.status == "ok" for r in results)
+        water = np.array([r.water_steps for r in results], np.int64)
+        entry = np.array([r.entry_steps for r in results], np.int64)
+        air = np.array([r.steps - r.water_steps - r.entry_steps for r in results], np.int64)
+        datas = [mujoco.MjData(design.model) for _ in range(n)]
+        for d, src in zip(datas, starts):
+            mujoco.mj_copyData(d, design.model, src)
+        dp = np.array([d._address for d in datas], np.int64)
+        mp_w = np.full(n, bare["water"]._address, np.int64)
+        mp_a = np.full(n, bare["air"]._address, np.int64)
+        mp_e = np.full(n, bare["entry"]._address, np.int64)
+
+        def run(ids):
+            ids = np.asarray(ids, np.int64)
+            stepper.bare_steps(ids, mp_w, dp, water)
+            stepper.bare_steps(ids, mp_e, dp, entry)
+            stepper.bare_steps(ids, mp_a, dp, air)
+
+        saved = mujoco.get_mjcb_passive()
+        mujoco.set_mjcb_passive(None)  # plain MuJoCo: no passive hook at all
+        try:
+            ths = [threading.Thread(target=run, args=(ids,)) for ids in parts]
+            t0 = time.perf_counter()
+            for th in ths:
+                th.start()
+            for th in ths:
+                th.join()
+            bare_wall = min(bare_wall, time.perf_counter() - t0)
+        finally:
+            if saved is not None:
+                native.restore()
+        del datas
+    steps = sum(r.steps for r in results)
+    batch_rate, bare_rate = n / batch_wall, n / bare_wall
+    return {"batch_glides_per_s": round(batch_rate, 1), "bare_glides_per_s": round(bare_rate, 1),
+            "batch_efficiency": round(batch_rate / bare_rate, 3), "batch_threads": BATCH_THREADS,
+            "batch_glides_timed": n, "batch_steps_per_glide": round(steps / n, 1),
+            "batch_wall_s": round(batch_wall, 4), "bare_wall_s": round(bare_wall, 4)}
+
+
+VECTOR_ENVS = 64
+
+
+def vector_env_speed(params: Params, n_envs: int = VECTOR_ENVS, vec_steps: int = 60, hopper_steps: int = 3000,
+                     rounds: int = 3) -> dict[str, Any]:
+    """Returns the batched vector env's steps a second (gymnasium.make_vec("flyfish_mj/Glide-v0",
+    num_envs=64, vectorization_mode="vector_entry_point"), random actions, autoreset; one env step
+    = one of the 64 envs stepped) against Gymnasium's Hopper-v5 (gymnasium.make, random actions,
+    reset at each episode's end) measured in this process, interleaved rounds, best of each, wall
+    time; their ratio vector_env_vs_hopper. Hopper-v5 needs gymnasium's MuJoCo envs (None without)."""
+    import gymnasium as gym
+
+    from .. import envs
+
+    envs.register()
+    vec = gym.make_vec("flyfish_mj/Glide-v0", num_envs=n_envs, vectorization_mode="vector_entry_point")
+    vec.action_space.seed(0)
+    vec.reset(seed=0)
+    try:
+        hopper = gym.make("Hopper-v5")
+        hopper.action_space.seed(0)
+        hopper.reset(seed=0)
+    except Exception as exc:  # noqa: BLE001 - gymnasium without its MuJoCo envs
+        hopper = None
+        why = f"{type(exc).__name__}: {exc}"
+    best_v = best_h = math.inf
+    # the physics of the timed steps: every tick's steps per world, by model (water, air, entry)
+    counters = [_step_counter(c.w) for c in vec.cores]
+    try:
+        for r in range(rounds):
+            acts = [vec.action_space.sample() for _ in range(vec_steps)]
+            if r == 0:
+                starts = [[_copy_data(c.w.designs[i].model, c.w.data[i]) for i in range(c.w.n)] for c in vec.cores]
+                models = [[c.w.designs[i] for i in range(c.w.n)] for c in vec.cores]
+            before = [f() for f in counters]
+            t0 = time.perf_counter()
+            for a in acts:
+                vec.step(a)
+            best_v = min(best_v, time.perf_counter() - t0)
+            if r == 0:
+                steps = [f() - b for f, b in zip(counters, before)]
+            if hopper is not None:
+                ha = [hopper.action_space.sample() for _ in range(hopper_steps)]
+                t0 = time.perf_counter()
+                for a in ha:
+                    _, _, term, trunc, _ = hopper.step(a)
+                    if term or trunc:
+                        hopper.reset()
+                best_h = min(best_h, time.perf_counter() - t0)
+    finally:
+        vec.close()
+        if hopper is not None:
+            hopper.close()
+    v_rate = n_envs * vec_steps / best_v
+    bare_s, hooked_s = _replay_steps(starts, models, steps, len(vec.cores), rounds)
+    total = int(sum(int(x.sum()) for x in steps))
+    out: dict[str, Any] = {"vector_env_steps_per_s": round(v_rate, 1), "vector_envs": n_envs,
+                           "vector_env_ticks_per_step": 5,
+                           "vector_env_physics_steps_per_env_step": round(total / (n_envs * vec_steps), 2),
+                           "vector_env_bare_bound_steps_per_s": round(n_envs * vec_steps / bare_s, 1),
+                           "vector_env_hooked_bound_steps_per_s": round(n_envs * vec_steps / hooked_s, 1)}
+    if hopper is None:
+        out.update(hopper_v5_steps_per_s=None, vector_env_vs_hopper=None, hopper_error=why)
+    else:
+        h_rate = hopper_steps / best_h
+        out.update(hopper_v5_steps_per_s=round(h_rate, 1), vector_env_vs_hopper=round(v_rate / h_rate, 3),
+                   vector_env_bare_bound_vs_hopper=round(out["vector_env_bare_bound_steps_per_s"] / h_rate, 3),
+                   vector_env_hooked_bound_vs_hopper=round(out["vector_env_hooked_bound_steps_per_s"] / h_rate, 3))
+    return out
+
+
+def _step_counter(w):
+    """Returns a function giving every world's physics steps so far by model (water, air,
+    entry columns), episodes restarted by the env included (w's per-run counts are kept as a
+    world starts over): what the vector env's timed steps cost in physics, for _replay_steps."""
+    acc = np.zeros((w.n, 3), np.int64)
+    reset = w._reset_world
+
+    def now(i=slice(None)):
+        water, entry = w.water_steps[i], w.entry_steps[i]
+        return np.stack([water, w.steps[i] - water - entry, entry], axis=-1)
+
+    def counted(i: int) -> None:
+        acc[i] += now(i)
+        reset(i)
+
+    w._reset_world = counted
+    return lambda: acc + now()
+
+
+def _copy_data(model: mujoco.MjModel, data: mujoco.MjData) -> mujoco.MjData:
+    d = mujoco.MjData(model)
+    mujoco.mj_copyData(d, model, data)
+    return d
+
+
+def _replay_steps(starts, designs, steps, threads: int, rounds: int) -> tuple[float, float]:
+    """Returns the wall time (s, best of rounds) of the vector env's timed physics steps taken
+    with no Python per step on `threads` threads (a share of the worlds each, as the env's):
+    by plain MuJoCo (mj_step of the models without their fluid constants, no passive hook), then
+    with the compiled fluid hook on the worlds' own models; from the worlds' states at the start
+    of the timed steps, as many steps of each model as each world took there."""
+    import threading
+
+    from ..sim import native
+
+    stepper = native.stepper()
+    bare = {}
+
+    def job(hooked: bool):
+        parts = []
+        for st, ds, cnt in zip(starts, designs, steps):
+            datas = [_copy_data(d.model, x) for d, x in zip(ds, st)]
+            mps = []
+            for col, key in enumerate(("water", "air", "entry")):
+                ms = []
+                for d in ds:
+                    m = getattr(d, key)
+                    if not hooked:
+                        m = bare.setdefault((id(d), key), bare_model(m))
+                    ms.append(m._address)
+                mps.append(np.array(ms, np.int64))
+            parts.append((datas, np.array([x._address for x in datas], np.int64), mps, cnt))
+        return parts
+
+    def run(part):
+        datas, dp, mps, cnt = part
+        ids = np.arange(len(datas), dtype=np.int64)
+        for col in range(3):
+            stepper.bare_steps(ids, mps[col], dp, np.ascontiguousarray(cnt[:, col]))
+
+    best = {False: math.inf, True: math.inf}
+    for _ in range(rounds):
+        for hooked in (False, True):
+            parts = job(hooked)
+            saved = mujoco.get_mjcb_passive()
+            if not hooked:
+                mujoco.set_mjcb_passive(None)
+            try:
+                ths = [threading.Thread(target=run, args=(p,)) for p in parts[:max(1, threads)]]
+                t0 = time.perf_counter()
+                for th in ths:
+                    th.start()
+                for th in ths:
+                    th.join()
+                best[hooked] = min(best[hooked], time.perf_counter() - t0)
+            finally:
+                if not hooked and saved is not None:
+                    native.restore()
+    return best[False], best[True]

@@ -90,21 +90,25 @@ def open_policy(opening_deg: float) -> np.ndarray:
 
 
 # -- episodes --------------------------------------------------------------------------------------
+def study_params(params: Params) -> Params:
+    """The study sets the exit itself (angle, speed, opening, duration): the run's own scenario keys
+    go back to their defaults, keeping those the envs read (a reproduce with --set scenario.speed=9
+    has its E1 at 9 m/s and this study at the paper's exit speed, as its report says)."""
+    from ..envs.glide import GlideEpisodes
+
+    ref = Params().scenario
+    return params.replace(**{f"scenario.{k}": getattr(ref, k) for k in type(ref).__dataclass_fields__
+                             if k not in GlideEpisodes.scenario_keys})
+
+
 def make_env(task: str, params: Params, angle: float, speed: float = EXIT_SPEED, initial_wing: float = 90.0):
     """Returns the unwrapped env of task ("Glide" or "Escape") from a fixed exit, full state."""
     import gymnasium
 
     from .. import envs
-    from ..envs.glide import GlideEnv
 
     envs.register()
-    # the study sets the exit itself (angle, speed, opening, duration): the run's own scenario keys go back
-    # to their defaults, keeping those the env reads (a reproduce with --set scenario.speed=9 has its E1 at
-    # 9 m/s and this study at the paper's exit speed, as its report says)
-    ref = Params().scenario
-    params = params.replace(**{f"scenario.{k}": getattr(ref, k) for k in type(ref).__dataclass_fields__
-                               if k not in GlideEnv.scenario_keys})
-    return gymnasium.make(f"flyfish_mj/{task}-v0", params=params, full_state=True, exit_angle_deg=angle,
+    return gymnasium.make(f"flyfish_mj/{task}-v0", params=study_params(params), full_state=True, exit_angle_deg=angle,
                           exit_speed=speed, initial_wing_deg=initial_wing, ticks_per_step=TICKS_PER_STEP).unwrapped
 
 
@@ -148,6 +152,88 @@ def constant_rollout(env, wing: float, pelvic: float = 0.0, record: bool = False
     return rollout(env, lambda obs: (wing, pelvic), record)
 
 
+def batch_rollouts(task: str, params: Params, starts: list[dict[str, float]], acts: list,
+                   threads: int = 1) -> list[dict[str, Any]]:
+    """Runs one episode per (start, act) — start: the env's exit (exit_angle_deg, initial_wing_deg),
+    act(obs) -> (wing deg, pelvic deg) — as one batch of worlds on the batch engine (the envs'
+    Episodes core, envs/base.py), each seeded as rollout seeds its env (reset(seed=0)); returns
+    each episode's return and last info. Each episode is rollout's of make_env(task, params,
+    start) to the bit (tests/control/test_api.py): only the stepping is shared."""
+    from gymnasium.utils import seeding
+
+    from ..envs.base import command_to_action
+    from ..envs.glide import EscapeEpisodes, GlideEpisodes
+
+    n = len(acts)
+    if n == 0:
+        return []
+    if threads > 1 and n > 1:  # the slots split over threads, a batch each (the native steps run at once)
+        from concurrent.futures import ThreadPoolExecutor
+
+        k = min(threads, n)
+        bounds = [round(j * n / k) for j in range(k + 1)]
+        with ThreadPoolExecutor(k, thread_name_prefix="flyfish-rollouts") as ex:
+            parts = [ex.submit(batch_rollouts, task, params, starts[a:b], acts[a:b])
+                     for a, b in zip(bounds, bounds[1:])]
+            return [o for f in parts for o in f.result()]
+    cls = {"Glide": GlideEpisodes, "Escape": EscapeEpisodes}[task]
+    s0 = starts[0]
+    core = cls(n, env_name=f"{task}Env", params=study_params(params), full_state=True, exit_angle_deg=s0["exit_angle_deg"],
+               exit_speed=EXIT_SPEED, initial_wing_deg=s0["initial_wing_deg"], ticks_per_step=TICKS_PER_STEP)
+    groups: dict[tuple, list[int]] = {}
+    for k, st in enumerate(starts):
+        groups.setdefault((float(st["exit_angle_deg"]), float(st["initial_wing_deg"])), []).append(k)
+    first = True
+    for (angle, wing), ids in groups.items():
+        mask = np.zeros(n, bool)
+        mask[ids] = True
+        if first:  # (the first reset starts every slot; the other groups' slots start again below)
+            mask[:] = True
+        for k in np.flatnonzero(mask):
+            core.rng[k] = seeding.np_random(0)[0]
+        core.reset(mask, {"exit_angle_deg": angle, "exit_speed": EXIT_SPEED, "initial_wing_deg": wing})
+        first = False
+    try:
+        active = np.ones(n, bool)
+        ret = [0.0] * n
+        infos: list[dict[str, Any]] = [{} for _ in range(n)]
+        while active.any():
+            ids = np.flatnonzero(active)
+            a = np.zeros((n, core.n_actions), np.float32)
+            for k in ids:
+                a[k] = command_to_action(*acts[k](core.obs[k].copy()))
+            _, r, te, tr, inf = core.step(active, core.check_actions(a))
+            for j, k in enumerate(ids):
+                ret[k] += float(r[k])
+                if te[k] or tr[k]:
+                    infos[k] = inf[j]
+            active &= ~(te | tr)
+    finally:
+        core.close()
+    return [{"return": ret[k], "info": infos[k]} for k in range(n)]
+
+
+def _policies(layout, X) -> list:
+    return [Policy(x, layout).commands for x in X]
+
+
+def _layout():
+    from ..envs.base import observation_layout
+
+    return observation_layout(True)
+
+
+def batch_returns(key: tuple, X, threads: int = 1) -> list[float]:
+    """Returns each policy's episode return in the env of key (env_key), the episodes stepped as
+    batches (`threads` of them at once)."""
+    from ..params import from_toml
+
+    task, toml, angle, wing = key
+    start = {"exit_angle_deg": angle, "initial_wing_deg": wing}
+    return [o["return"] for o in batch_rollouts(task, from_toml(toml), [start] * len(X), _policies(_layout(), X),
+                                                threads)]
+
+
 # -- episodes in worker processes: each builds its env once (keyed by its configuration) ----------
 _WORKER_ENVS: dict[tuple, Any] = {}
 
@@ -171,7 +257,7 @@ def env_key(task: str, params: Params, angle: float, initial_wing: float = 90.0)
 
 
 def optimise(env, x0, iterations: int, popsize: int = POPSIZE, seed: int = SEED, pool=None,
-             key: tuple | None = None, on_generation=None) -> dict[str, Any]:
+             key: tuple | None = None, threads: int = 1, on_generation=None) -> dict[str, Any]:
     """Maximises the episode return over the policy's parameters with CMA-ES; returns the best
     parameters, their return, the episodes run and the best return per iteration (on_generation(1),
     if given, after each generation). pool (a
@@ -188,7 +274,9 @@ def optimise(env, x0, iterations: int, popsize: int = POPSIZE, seed: int = SEED,
     best_x, best_f, history, n = np.asarray(x0, float), -policy_rollout(env, x0)["return"], [], 1
     while not es.stop():
         X = es.ask()
-        if pool is None:
+        if pool is None and key is not None:  # the generation as batches of episodes on the batch engine
+            f = [-r for r in batch_returns(key, X, threads)]
+        elif pool is None:
             f = [-policy_rollout(env, x)["return"] for x in X]
         else:
             f = [-r for r in pool.map(_worker_return, [key] * len(X), [np.asarray(x, float).tolist() for x in X])]
@@ -209,18 +297,13 @@ def run_study(params: Params | None = None, glide_iterations: int = GLIDE_ITERAT
               sweep_openings=SWEEP_OPENINGS, escape_angles=ESCAPE_ANGLES, popsize: int = POPSIZE,
               workers: int = 1, progress=None) -> dict[str, Any]:
     """Runs the open-loop sweep, the Glide and Escape optimisations; returns every number and the
-    trajectories for the figures. workers > 1 evaluates each CMA-ES generation on that many
-    processes (the same numbers as one). progress(n), if given, is told of each step done: an exit
-    angle of the sweep, a CMA-ES generation (study_steps() in all, fewer where CMA-ES stops early)."""
-    import contextlib
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
-
-    pool = (ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) if workers > 1
-            else contextlib.nullcontext())  # (None: every episode here)
-    with pool as pool:
-        return _study(params, glide_iterations, escape_iterations, sweep_angles, sweep_openings, escape_angles,
-                      popsize, pool, progress or (lambda n: None))
+    trajectories for the figures. Each CMA-ES generation, the open-loop grid and the per-angle
+    check run as batches of episodes on the batch engine, split over min(workers, 2) threads (the
+    same numbers as one: each episode is the lone env's). progress(n), if given, is told of each step
+    done: an exit angle of the sweep, a CMA-ES generation (study_steps() in all, fewer where CMA-ES
+    stops early)."""
+    return _study(params, glide_iterations, escape_iterations, sweep_angles, sweep_openings, escape_angles,
+                  popsize, max(1, min(2, int(workers))), progress or (lambda n: None))
 
 
 def study_steps(glide_iterations: int = GLIDE_ITERATIONS, escape_iterations: int = ESCAPE_ITERATIONS,
@@ -230,7 +313,7 @@ def study_steps(glide_iterations: int = GLIDE_ITERATIONS, escape_iterations: int
 
 
 def _study(params, glide_iterations, escape_iterations, sweep_angles, sweep_openings, escape_angles, popsize,
-           pool, progress) -> dict[str, Any]:
+           threads, progress) -> dict[str, Any]:
     from ..sim.simulate import simulate
 
     params = params or Params()
@@ -239,11 +322,12 @@ def _study(params, glide_iterations, escape_iterations, sweep_angles, sweep_open
                            "ticks_per_step": TICKS_PER_STEP}
     # open loop: every (angle, opening) at the exit speed, in the Glide env
     grid = np.full((len(sweep_angles), len(sweep_openings)), np.nan)
-    for i, a in enumerate(sweep_angles):
-        for j, k in enumerate(sweep_openings):
-            env = make_env("Glide", params, a, initial_wing=k)
-            grid[i, j] = constant_rollout(env, k)["return"]
-            env.close()
+    pairs = [(i, j) for i in range(len(sweep_angles)) for j in range(len(sweep_openings))]
+    starts = [{"exit_angle_deg": float(sweep_angles[i]), "initial_wing_deg": float(sweep_openings[j])} for i, j in pairs]
+    acts = [(lambda obs, k=float(sweep_openings[j]): (k, 0.0)) for _, j in pairs]
+    for (i, j), o in zip(pairs, batch_rollouts("Glide", params, starts, acts, threads)):  # every flight: batches
+        grid[i, j] = o["return"]
+    for _ in sweep_angles:  # (the grid is one batch: its exit angles are done together)
         progress(1)
     i, j = np.unravel_index(int(np.nanargmax(grid)), grid.shape)
     best_angle, best_opening = float(sweep_angles[i]), float(sweep_openings[j])
@@ -256,16 +340,14 @@ def _study(params, glide_iterations, escape_iterations, sweep_angles, sweep_open
     out["sweep_s"] = t1 - t0
     # Glide: optimised at the best open-loop exit
     env = make_env("Glide", params, best_angle, initial_wing=best_opening)
-    opt = optimise(env, open_policy(best_opening), glide_iterations, popsize, pool=pool,
-                   key=env_key("Glide", params, best_angle, best_opening), on_generation=progress)
+    opt = optimise(env, open_policy(best_opening), glide_iterations, popsize,
+                   key=env_key("Glide", params, best_angle, best_opening), threads=threads, on_generation=progress)
     best = policy_rollout(env, opt["x"], record=True)
     base = constant_rollout(env, best_opening, record=True)
     env.close()
-    per_angle = []
-    for a in sweep_angles:  # the same policy from every exit angle
-        e = make_env("Glide", params, a, initial_wing=best_opening)
-        per_angle.append(policy_rollout(e, opt["x"])["return"])
-        e.close()
+    per_angle = [o["return"] for o in batch_rollouts(  # the same policy from every exit angle, one batch
+        "Glide", params, [{"exit_angle_deg": float(a), "initial_wing_deg": best_opening} for a in sweep_angles],
+        _policies(_layout(), [opt["x"]] * len(sweep_angles)), threads)]
     out["glide"] = {"exit_angle_deg": best_angle, "initial_wing_deg": best_opening, "params": opt["x"].tolist(),
                     "distance_m": best["return"], "open_loop_best_m": float(grid[i, j]),
                     "gain_m": best["return"] - float(grid[i, j]),
@@ -282,8 +364,8 @@ def _study(params, glide_iterations, escape_iterations, sweep_angles, sweep_open
         env = make_env("Escape", params, a)
         fold = constant_rollout(env, 0.0, record=True)
         opn = constant_rollout(env, 90.0, record=True)
-        opt = optimise(env, open_policy(0.0), escape_iterations, popsize, pool=pool, key=env_key("Escape", params, a),
-                       on_generation=progress)
+        opt = optimise(env, open_policy(0.0), escape_iterations, popsize, key=env_key("Escape", params, a),
+                       threads=threads, on_generation=progress)
         best = policy_rollout(env, opt["x"], record=True)
         env.close()
         inf = best["info"]

@@ -93,7 +93,9 @@ def test_a_copied_run_continues_exactly(kind):
         sim.command(**c)
         sim.step(observe=False)
     sims = [sim, copy.deepcopy(sim), pickle.loads(pickle.dumps(sim))]
-    assert sims[1].data is not sim.data and sims[1].model is not sim.model  # its own MjData and model
+    # its own MjData; the model is its design's, shared read-only by every world of the design
+    # (the batch engine steps the design's water and air copies and never writes the model)
+    assert sims[1].data is not sim.data and sims[2].data is not sim.data
     runs = []
     for s in sims:
         out = []
@@ -153,7 +155,7 @@ def test_controller_study_runs(tmp_path):
 
 
 def test_controller_study_on_two_workers_is_the_study_on_one():
-    # each CMA-ES generation's episodes on pool workers: the same returns, so the same search
+    # each CMA-ES generation as batches on two threads: the same returns, so the same search
     from flyfish_mj.studies import controllers as c
 
     kw = dict(glide_iterations=2, escape_iterations=2, sweep_angles=(35.0,), sweep_openings=(90.0,),
@@ -162,6 +164,27 @@ def test_controller_study_on_two_workers_is_the_study_on_one():
     assert two["glide"]["params"] == one["glide"]["params"] and two["glide"]["history"] == one["glide"]["history"]
     assert two["escape"][0]["params"] == one["escape"][0]["params"]
     assert two["escape"][0]["post_apex_m"] == one["escape"][0]["post_apex_m"]
+
+
+def test_the_controller_studys_batched_episodes_are_its_lone_episodes():
+    # CMA-ES generations and the open-loop grid run as batches (studies/controllers.batch_rollouts):
+    # every episode's return and info is the lone env's rollout, to the bit
+    from flyfish_mj.studies import controllers as c
+
+    rng = np.random.default_rng(4)
+    X = [rng.normal(0.0, 0.5, c.N_PARAMS) for _ in range(3)]
+    for task, starts in (("Glide", [(35.0, 90.0), (35.0, 90.0), (25.0, 60.0)]), ("Escape", [(15.0, 90.0)] * 3)):
+        got = c.batch_rollouts(task, Params(), [{"exit_angle_deg": a, "initial_wing_deg": w} for a, w in starts],
+                               c._policies(c._layout(), X))
+        for (a, w), x, g in zip(starts, X, got):
+            env = c.make_env(task, Params(), a, initial_wing=w)
+            want = c.policy_rollout(env, x)
+            env.close()
+            assert g["return"] == want["return"] and g["info"]["t"] == want["info"]["t"]
+            assert g["info"]["metrics"] == want["info"]["metrics"]
+    key = c.env_key("Glide", Params(), 35.0, 90.0)
+    assert c.batch_returns(key, X[:2]) == [g["return"] for g in c.batch_rollouts(
+        "Glide", Params(), [{"exit_angle_deg": 35.0, "initial_wing_deg": 90.0}] * 2, c._policies(c._layout(), X[:2]))]
 
 
 def test_observation_keys_are_the_documented_ones_and_depth_is_zero_in_the_air():
