@@ -17,7 +17,7 @@ def register(sub: Any) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--steps", type=int, default=2000, help="steps per timing round (default 2000)")
     p.add_argument("--no-cold-compile", action="store_true",
-                   help="skip timing the kernel's cold compile in a fresh process (about half a minute)")
+                   help="skip timing the kernel's cold compile in a fresh process (under a minute)")
     p.set_defaults(func=run)
 
 

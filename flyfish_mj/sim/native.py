@@ -20,7 +20,7 @@ like any other C hook. A foreign mjcb_passive already installed is an error, not
 
 Compiled code is cached (numba) in a folder keyed on the MuJoCo version, the struct offsets and
 a hash of the kernel's sources: `cache_dir()`; FLYFISH_MJ_CACHE overrides it. A read-only or
-missing folder falls back to a private temporary one (then every process compiles, about half a minute).
+missing folder falls back to a private temporary one (then every process compiles, under a minute).
 """
 
 from __future__ import annotations
@@ -652,7 +652,7 @@ def _compiled():
     write_if_changed(root / f"{name}.py", _template_source(pkg))
     write_if_changed(root / "stepper.py", _stepper_source(pkg))
     if not any(root.glob(f"__pycache__/{name}*.nbi")):
-        print("flyfish_mj: compiling the fluid kernel with numba (first run on this machine: about half a minute; "
+        print("flyfish_mj: compiling the fluid kernel with numba (first run on this machine: under a minute; "
               f"cached in {folder})", file=sys.stderr, flush=True)
     if str(folder) not in sys.path:
         sys.path.insert(0, str(folder))

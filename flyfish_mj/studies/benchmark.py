@@ -166,7 +166,7 @@ def run_bench(params: Params, steps: int = 4000, progress: bool = True, compile_
         ("rendering", lambda: rendering(params)),
     ]
     if compile_cold:
-        stages.append(("kernel compile, cold and cached (about half a minute)", compile_times))
+        stages.append(("kernel compile, cold and cached (under a minute)", compile_times))
     bar = None
     if progress:
         from tqdm import tqdm
