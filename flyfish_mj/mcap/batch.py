@@ -176,6 +176,21 @@ class SampleBatch:
         self.xq = np.zeros((size, len(ids), 4))
         self.xm = np.zeros((size, len(ids), 9))
         self.prop_site = ix.propeller_site
+        # the fan's drawn rays (sim.model.place_rays): ray k of n - 1 on a side is its arm's frame
+        # turned back about the hinge by (1 - k/n) of the arm's angle; computed here for all the
+        # rows at once from the arm's pose and angle, so a log tick needs no place_rays
+        self.rays = []  # (row of the ray, row of its arm, qpos address of the arm's hinge, hinge axis, 1 - k/n)
+        for side in (0, 1):
+            arm = ix.wing_body[side]
+            jnt = int(model.body_jntadr[arm])
+            n_r = len(ix.ray_bodies[side]) + 1
+            for k, b in enumerate(ix.ray_bodies[side], start=1):
+                if b in ids and arm in ids:
+                    self.rays.append((ids.index(b), ids.index(arm), int(model.jnt_qposadr[jnt]),
+                                      model.jnt_axis[jnt].copy(), 1.0 - k / n_r))
+        if any(parents[r] not in (0, ids[0]) or r in [ids.index(p) for p in parents if p in ids]
+               for r, *_ in self.rays):
+            raise ValueError("MCAP /tf: a drawn ray must hang off the world or the root and have no children")
         self.prop = np.zeros((size, 3))  # the propeller's world position (thrust arrows)
 
     def add(self, data: mujoco.MjData, last, ctl, arrow: bool, water: bool = False) -> bool:
@@ -205,6 +220,11 @@ class SampleBatch:
         frames: the moving bodies, then the level frame in the world."""
         n = self.n
         X, Q, M = self.x[:n], self.xq[:n], self.xm[:n].reshape(n, -1, 3, 3)
+        for r, a, qadr, axis, frac in self.rays:  # place_rays, for every row at once
+            half = 0.5 * (-self.q[:n, qadr] * frac)
+            rel = np.concatenate((np.cos(half)[:, None], np.sin(half)[:, None] * axis), axis=1)
+            X[:, r] = X[:, a]
+            Q[:, r] = qmul(Q[:, a], rel)
         out = np.empty((n, len(self.parent_index) + 1, 7))
         for k, p in enumerate(self.parent_index):
             if p < 0:
@@ -217,9 +237,11 @@ class SampleBatch:
 
     def drain(self) -> tuple[list[tuple[str, int, bytes]], bool]:
         """Returns (messages [(topic, log_time ns, data)] in tick order, whether rows with
-        non-finite values were left out) and empties the batch."""
+        non-finite values were left out) and empties the batch; row_start then holds the index
+        in messages of each row's first message."""
         n = self.n
         if n == 0:
+            self.row_start = []
             return [], False
         ix = self.ix
         T, B, C, V = self.t[:n], self.b[:n], self.c[:n], self.v[:n]
@@ -261,7 +283,9 @@ class SampleBatch:
                 "qpos": qpos.tolist(), "tf": np.round(P, TF_DECIMALS).tolist()}
         okl = {key: v.tolist() for key, v in ok.items()}
         out = []
+        starts = self.row_start = []  # index in out of each row's first message
         for i in range(n):
+            starts.append(len(out))
             t_ns = ns[i]
             if okl["tf"][i]:
                 out.append(("/tf", t_ns, encode_frame_transforms(t_ns, self.frame_ids, rows["tf"][i])))

@@ -35,6 +35,7 @@ from . import schemas as sch
 from ..errors import ConfigError
 from . import rate as rates
 from .batch import SampleBatch, has_waves
+from .chunk_writer import ChunkWriter
 from .events import EventLog, finished_line, run_line
 from ..outputs import check_writable
 
@@ -105,6 +106,8 @@ class McapLogger:
         self._seq: dict[int, int] = {}
         self._last_ns: dict[int, int] = {}
         self._warned_nonfinite = False
+        self._fast: ChunkWriter | None = None
+        self._pending: list[tuple[int, list]] = []  # (rows buffered before it, messages) of each event not yet written
 
     # ---- Observer protocol -----------------------------------------------------------------
     def start(self, run) -> None:
@@ -122,12 +125,13 @@ class McapLogger:
         try:
             self._file = open(self.part, "wb")
             w = self._writer = Writer(self._file, compression=CompressionType.ZSTD, chunk_size=CHUNK_BYTES)
+            self._fast = ChunkWriter.of(w, CHUNK_BYTES)
             w.start(profile="", library=f"flyfish_mj {_version()} (python mcap {mcap.__version__})")
             self._setup_channels(run)
             self._write_run_info(run)
             self._install_signals()
             atexit.register(self._at_exit)
-            self._put(self._ch["/scene"], _ns(run.t),
+            self._put("/scene", _ns(run.t),
                       scene.static_scene(run.model, _ns(run.t), water_z(run.callback.C)).SerializeToString())
             self._log(run.t, "run", run_line(run.params))
             self._tick(run, run.loads)
@@ -159,8 +163,12 @@ class McapLogger:
             return
         self._busy = True
         try:
-            self._flush()  # keep the file in time order
-            self._log(t, name, text)
+            if self._batch is not None and self._batch.n:
+                # after the ticks buffered so far, in the file as in time: written with them at
+                # the next flush (one batch encodes a run's ticks, not one batch per event)
+                self._pending.append((self._batch.n, self._events.add(_ns(t), name, text)))
+            else:
+                self._log(t, name, text)
         finally:
             self._release()
 
@@ -196,7 +204,7 @@ class McapLogger:
                 self._ch[topic] = self._writer.register_channel(topic, "protobuf", sid)
             msg = CompressedImage(data=data, format=fmt, frame_id=frame_id)
             scene.set_time(msg.timestamp, _ns(t))
-            self._put(self._ch[topic], _ns(t), msg.SerializeToString())
+            self._put(topic, _ns(t), msg.SerializeToString())
         finally:
             self._release()
 
@@ -353,7 +361,7 @@ class McapLogger:
     def _tick(self, run, last) -> None:
         """Buffers one sample (arrows every K-th); encodes the batch when it is full."""
         self._last_step, self._last_t = run.step, float(run.data.time)
-        run.place_rays()
+        # the drawn rays' poses: SampleBatch.poses computes them from the arms' (no place_rays here)
         full = self._batch.add(run.data, last, run.controller, self._ticks % self._arrow_every == 0,
                                self._ticks % self._water_every == 0)
         self._ticks += 1
@@ -365,7 +373,26 @@ class McapLogger:
         if self._batch is None or not self._batch.n:
             return
         messages, skipped = self._batch.drain()
-        ch, last_ns, seqs, add = self._ch, self._last_ns, self._seq, self._writer.add_message
+        if self._pending:  # the events, each after the rows buffered before it
+            starts, merged, i = self._batch.row_start + [len(messages)], [], 0
+            for row, events in self._pending:
+                merged += messages[i:starts[row]]
+                merged += events
+                i = starts[row]
+            messages = merged + messages[i:]
+            self._pending = []
+        self._add_messages(messages)
+        if skipped and not self._warned_nonfinite:  # a diverging state: say so once, keep the file valid
+            self._warned_nonfinite = True
+            self._log(self._last_t, "mcap", "samples with non-finite values are not logged")
+
+    def _add_messages(self, messages) -> None:
+        """Writes [(topic, ns, data)] in order: each channel's log times kept monotonic, its
+        sequence numbers counted. With python mcap's chunked Writer the Message records go straight
+        into the open chunk, the same bytes, indexes and statistics Writer.add_message makes
+        (chunk_writer), at a fraction of its per-message cost; otherwise through add_message."""
+        ch, last_ns, seqs = self._ch, self._last_ns, self._seq
+        rows = []
         for topic, ns, data in messages:
             c = ch[topic]
             prev = last_ns.get(c, 0)
@@ -374,21 +401,18 @@ class McapLogger:
             last_ns[c] = ns
             seq = seqs.get(c, 0)
             seqs[c] = seq + 1
-            add(c, log_time=ns, data=data, publish_time=ns, sequence=seq)
-        if skipped and not self._warned_nonfinite:  # a diverging state: say so once, keep the file valid
-            self._warned_nonfinite = True
-            self._log(self._last_t, "mcap", "samples with non-finite values are not logged")
+            rows.append((c, ns, data, seq))
+        if self._fast is not None:
+            self._fast.add(rows)
+        else:
+            add = self._writer.add_message
+            for c, ns, data, seq in rows:
+                add(c, log_time=ns, data=data, publish_time=ns, sequence=seq)
 
     def _log(self, t: float, name: str, text: str) -> None:
         """Writes an event to /events and the list so far to /events/list."""
         for topic, ns, data in self._events.add(_ns(t), name, text):
-            self._put(self._ch[topic], ns, data)
+            self._put(topic, ns, data)
 
-    def _put(self, channel: int, ns: int, data: bytes) -> None:
-        last = self._last_ns.get(channel, 0)
-        if ns < last:  # keep every channel's log times monotonic
-            ns = last
-        self._last_ns[channel] = ns
-        seq = self._seq.get(channel, 0)
-        self._seq[channel] = seq + 1
-        self._writer.add_message(channel, log_time=ns, data=data, publish_time=ns, sequence=seq)
+    def _put(self, topic: str, ns: int, data: bytes) -> None:
+        self._add_messages(((topic, ns, data),))

@@ -366,6 +366,35 @@ def test_reruns_write_identical_bytes(short_run, tmp_path):
     assert again.read_bytes() == path.read_bytes()
 
 
+def test_bulk_message_writing_gives_the_bytes_of_add_message(short_run, tmp_path, monkeypatch):
+    # the logger packs Message records into the open chunk itself (mcap/chunk_writer.py); the
+    # same run through mcap's own Writer.add_message must give the same file, byte for byte
+    from flyfish_mj.mcap import logger as mcap_logger
+
+    path, params, _, _ = short_run
+    monkeypatch.setattr(mcap_logger.ChunkWriter, "of", classmethod(lambda cls, writer, size: None))
+    plain = tmp_path / "add_message.mcap"
+    simulate(params, observers=(McapLogger(plain, rate_hz=250.0),))
+    assert plain.read_bytes() == path.read_bytes()
+
+
+@pytest.mark.parametrize("kind", ["glide", "mission"])
+def test_buffered_events_give_the_file_of_events_written_at_once(tmp_path, kind):
+    # events are buffered with the log ticks and written with them, each after the ticks logged
+    # before it: the same file as writing the ticks so far and then the event when it happens
+    class AtOnce(McapLogger):
+        def event(self, run, t, name, text):
+            self._flush()
+            super().event(run, t, name, text)
+
+    p = short_params() if kind == "glide" else load_params(None, {"scenario.kind": "mission"})
+    paths = [tmp_path / f"{kind}_{n}.mcap" for n in ("buffered", "at_once")]
+    simulate(p, observers=(McapLogger(paths[0]),))
+    simulate(p, observers=(AtOnce(paths[1]),))
+    assert sum(topic == "/events" for topic, *_ in decode_all(paths[0])) >= 3
+    assert paths[0].read_bytes() == paths[1].read_bytes()
+
+
 def test_log_rate_is_checked(tmp_path):
     with pytest.raises(ConfigError, match="above the control rate"):
         simulate(short_params(), observers=(McapLogger(tmp_path / "x.mcap", rate_hz=5000.0),))

@@ -1,0 +1,73 @@
+"""Messages into python mcap's open chunk in bulk: the bytes `Writer.add_message` writes, cheaper.
+
+`Writer.add_message` builds a Message dataclass and writes it field by field through a
+RecordBuilder (about 30 us a message here). `ChunkWriter.add` packs each Message record with one
+struct call into the chunk builder's buffer and does the same bookkeeping add_message does (the
+file's statistics, the chunk's time range and message index), closing the chunk where
+add_message would (once the chunk is past its size), so the file is byte for byte the one
+add_message writes (tests/outputs/test_mcap.py checks it). It reaches into the Writer's private
+state, so `ChunkWriter.of` returns None for a Writer that does not have it (another mcap
+version, or no chunking) and the caller then uses add_message.
+"""
+
+from __future__ import annotations
+
+import struct
+
+from mcap.records import MessageIndex
+
+_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel id, sequence, log time, publish time
+_OP_MESSAGE = 0x05
+
+
+class ChunkWriter:
+    """Writes Message records into a chunked mcap Writer's open chunk (see module docstring)."""
+
+    def __init__(self, writer, stats, builder, chunk_size: int):
+        self._w, self._stats, self._cb, self._size = writer, stats, builder, chunk_size
+        self._finalize = writer._Writer__finalize_chunk
+
+    @classmethod
+    def of(cls, writer, chunk_size: int) -> "ChunkWriter | None":
+        """Returns a ChunkWriter for `writer` (made with chunk_size), or None where its internals differ."""
+        try:
+            stats = writer._Writer__statistics
+            builder = writer._Writer__chunk_builder
+            ok = (builder is not None and writer._Writer__chunk_size == chunk_size
+                  and callable(writer._Writer__finalize_chunk)
+                  and hasattr(builder.record_writer, "_buffer") and hasattr(builder, "message_indices")
+                  and hasattr(stats, "channel_message_counts"))
+        except AttributeError:
+            return None
+        return cls(writer, stats, builder, chunk_size) if ok else None
+
+    def add(self, rows) -> None:
+        """Writes [(channel id, log time ns, data, sequence)] in order; publish time = log time."""
+        st, cb, size, pack = self._stats, self._cb, self._size, _HEAD.pack
+        counts = st.channel_message_counts
+        for c, ns, data, seq in rows:
+            if st.message_count == 0:
+                st.message_start_time = ns
+            elif ns < st.message_start_time:
+                st.message_start_time = ns
+            if ns > st.message_end_time:
+                st.message_end_time = ns
+            counts[c] += 1
+            st.message_count += 1
+            # ChunkBuilder.add_message
+            if cb.num_messages == 0:
+                cb.message_start_time = ns
+            elif ns < cb.message_start_time:
+                cb.message_start_time = ns
+            if ns > cb.message_end_time:
+                cb.message_end_time = ns
+            buf = cb.record_writer._buffer
+            idx = cb.message_indices.get(c)
+            if not idx:
+                idx = cb.message_indices[c] = MessageIndex(channel_id=c, records=[])
+            idx.records.append((ns, buf.tell()))
+            cb.num_messages += 1
+            buf.write(pack(_OP_MESSAGE, 22 + len(data), c, seq, ns, ns))
+            buf.write(data)
+            if buf.tell() > size:  # Writer.__maybe_finalize_chunk
+                self._finalize()
