@@ -18,6 +18,17 @@ from mcap.records import MessageIndex
 
 _HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel id, sequence, log time, publish time
 _OP_MESSAGE = 0x05
+_OP_MESSAGE_INDEX = 0x07
+
+
+class _Index(MessageIndex):
+    """A chunk's MessageIndex whose record is packed with one struct call (MessageIndex.write
+    writes it 8 bytes at a time): the same bytes."""
+
+    def write(self, stream) -> None:
+        n = len(self.records)
+        flat = [v for rec in self.records for v in rec]
+        stream.write(struct.pack(f"<BQHI{2 * n}Q", _OP_MESSAGE_INDEX, 6 + 16 * n, self.channel_id, 16 * n, *flat))
 
 
 class ChunkWriter:
@@ -64,7 +75,7 @@ class ChunkWriter:
             buf = cb.record_writer._buffer
             idx = cb.message_indices.get(c)
             if not idx:
-                idx = cb.message_indices[c] = MessageIndex(channel_id=c, records=[])
+                idx = cb.message_indices[c] = _Index(channel_id=c, records=[])
             idx.records.append((ns, buf.tell()))
             cb.num_messages += 1
             buf.write(pack(_OP_MESSAGE, 22 + len(data), c, seq, ns, ns))

@@ -8,6 +8,7 @@ JSON Schema (encoding "jsonschema") that Foxglove's Plot panel can plot directly
 
 from __future__ import annotations
 
+import functools
 import json
 from typing import Any
 
@@ -105,6 +106,7 @@ def sensor_fields(sensors: list[tuple[str, int, str]]) -> tuple[tuple[str, str],
     return tuple(out)
 
 
+@functools.lru_cache(maxsize=64)  # bytes of hashable arguments: every log of a model registers the same
 def json_schema(title: str, fields: tuple[tuple[str, str], ...]) -> bytes:
     """Returns the JSON Schema (bytes) of a flat channel whose every field but OPTIONAL_FIELDS is required."""
     props: dict[str, Any] = {}
@@ -122,6 +124,7 @@ def json_schema(title: str, fields: tuple[tuple[str, str], ...]) -> bytes:
     return json.dumps(schema, sort_keys=True, separators=(",", ":")).encode()
 
 
+@functools.lru_cache(maxsize=16)
 def qpos_schema(nq: int) -> bytes:
     """Returns the JSON Schema of /mujoco/qpos: t (s) and the nq generalized positions."""
     schema = {
@@ -167,8 +170,10 @@ def json_channels(sensor_fields: tuple[tuple[str, str], ...], nq: int) -> tuple[
     )
 
 
+@functools.lru_cache(maxsize=32)
 def file_descriptor_set(message_class: Any) -> bytes:
-    """Returns the serialized FileDescriptorSet of a protobuf message class and its imports."""
+    """Returns the serialized FileDescriptorSet of a protobuf message class and its imports (kept:
+    a class's descriptors do not change, and every log registers the same few)."""
     fds = descriptor_pb2.FileDescriptorSet()
     seen: set[str] = set()
 
