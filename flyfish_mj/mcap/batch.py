@@ -116,6 +116,18 @@ def _template(fields) -> str:
     return "{" + ",".join(parts) + "}"
 
 
+_SEP = "\x1f"  # between rows formatted together: no JSON text here holds it
+
+
+def _format_rows(template: str, rows: np.ndarray) -> list[bytes]:
+    """Returns [(template % tuple(row)).encode() for row in rows], made by one % over all the rows
+    (template: a flat %-format of numbers only, one per column)."""
+    n = len(rows)
+    if n == 0:
+        return []
+    return (_SEP.join([template] * n) % tuple(rows.ravel().tolist())).encode().split(_SEP.encode())
+
+
 class SampleBatch:
     """Up to `size` raw log samples of one run, and their encoding into messages."""
 
@@ -279,8 +291,11 @@ class SampleBatch:
         skipped = not all(v.all() for v in ok.values())
         ns = np.rint(T * 1e9).astype(np.int64).tolist()
         k, ia = self._nstate_pre, self._ia
-        rows = {"state": state.tolist(), "forces": forces.tolist(), "sensors": sensors.tolist(),
-                "qpos": qpos.tolist(), "tf": np.round(P, TF_DECIMALS).tolist()}
+        rows = {"state": state.tolist(), "tf": np.round(P, TF_DECIMALS).tolist()}
+        # the flat channels of numbers only, every row formatted by one % (the same text per row)
+        rows["forces"] = _format_rows(self._forces_t, forces)
+        rows["sensors"] = _format_rows(self._sensors_t, sensors)
+        rows["qpos"] = _format_rows(self._qpos_t, qpos)
         okl = {key: v.tolist() for key, v in ok.items()}
         out = []
         starts = self.row_start = []  # index in out of each row's first message
@@ -298,11 +313,11 @@ class SampleBatch:
                        else self._state_pre % tuple(r[:k]))
                 out.append(("/state", t_ns, (pre + ph + self._state_post % tuple(r[k:])).encode()))
             if okl["forces"][i]:
-                out.append(("/forces", t_ns, (self._forces_t % tuple(rows["forces"][i])).encode()))
+                out.append(("/forces", t_ns, rows["forces"][i]))
             if okl["sensors"][i]:
-                out.append(("/sensors", t_ns, (self._sensors_t % tuple(rows["sensors"][i])).encode()))
+                out.append(("/sensors", t_ns, rows["sensors"][i]))
             if okl["qpos"][i]:
-                out.append(("/mujoco/qpos", t_ns, (self._qpos_t % tuple(rows["qpos"][i])).encode()))
+                out.append(("/mujoco/qpos", t_ns, rows["qpos"][i]))
             if self.arrow[i] and okl["tf"][i]:
                 points, vectors = self._arrow_inputs(i, P[i])
                 out.append(("/scene/forces", t_ns, force_arrows(t_ns, points, vectors).SerializeToString()))
