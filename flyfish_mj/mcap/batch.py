@@ -78,6 +78,39 @@ def encode_frame_transforms(ns: int, ids: list[bytes], poses: list[list[float]])
     return b"".join(out)
 
 
+# _TR_ROT as a numpy record: the translation and rotation of many transforms packed at once
+_TR_DT = np.dtype([("a", "u1", 3), ("x", "<f8"), ("b", "u1"), ("y", "<f8"), ("c", "u1"), ("z", "<f8"),
+                   ("d", "u1", 3), ("qx", "<f8"), ("e", "u1"), ("qy", "<f8"), ("f", "u1"), ("qz", "<f8"),
+                   ("g", "u1"), ("qw", "<f8")])
+assert _TR_DT.itemsize == _TR_ROT.size
+
+
+def encode_frame_transforms_rows(ns: list[int], ids: list[bytes], poses: np.ndarray) -> list[bytes]:
+    """Returns [encode_frame_transforms(ns[i], ids, poses[i]) for each row i] (poses (n, len(ids), 7)),
+    the same bytes, with every translation and rotation packed by one numpy record array."""
+    n, m = poses.shape[:2]
+    if n == 0:
+        return []
+    rec = np.empty((n, m), _TR_DT)
+    rec["a"], rec["b"], rec["c"] = (0x22, 27, 0x09), 0x11, 0x19
+    rec["d"], rec["e"], rec["f"], rec["g"] = (0x2A, 36, 0x09), 0x11, 0x19, 0x21
+    for k, name in enumerate(("x", "y", "z", "qw", "qx", "qy", "qz")):
+        rec[name] = poses[:, :, k]
+    raw, size = rec.tobytes(), _TR_DT.itemsize
+    heads: dict[int, list[bytes]] = {}  # by the Timestamp's length: each frame's field head and ids
+    out = []
+    for i, t_ns in enumerate(ns):
+        sec, nanos = divmod(t_ns, 1_000_000_000)
+        body = (b"\x08" + varint(sec) if sec else b"") + (b"\x10" + varint(nanos) if nanos else b"")
+        ts = b"\x0a" + bytes((len(body),)) + body
+        h = heads.get(len(ts))
+        if h is None:
+            h = heads[len(ts)] = [b"\x0a" + varint(len(ts) + len(fid) + size) for fid in ids]
+        o = i * m * size
+        out.append(b"".join(h[j] + ts + ids[j] + raw[o + j * size:o + (j + 1) * size] for j in range(m)))
+    return out
+
+
 _CONJ = np.array([1.0, -1.0, -1.0, -1.0])  # quaternion conjugate (w, x, y, z)
 # /tf is rounded to 1e-12 (m, and unit quaternions): composing world poses into parent frames
 # leaves last-bit noise on values that are constant (a hinge's offset, a resting wing), which
@@ -291,7 +324,8 @@ class SampleBatch:
         skipped = not all(v.all() for v in ok.values())
         ns = np.rint(T * 1e9).astype(np.int64).tolist()
         k, ia = self._nstate_pre, self._ia
-        rows = {"state": state.tolist(), "tf": np.round(P, TF_DECIMALS).tolist()}
+        rows = {"state": state.tolist()}
+        rows["tf"] = encode_frame_transforms_rows(ns, self.frame_ids, np.round(P, TF_DECIMALS))
         # the flat channels of numbers only, every row formatted by one % (the same text per row)
         rows["forces"] = _format_rows(self._forces_t, forces)
         rows["sensors"] = _format_rows(self._sensors_t, sensors)
@@ -303,7 +337,7 @@ class SampleBatch:
             starts.append(len(out))
             t_ns = ns[i]
             if okl["tf"][i]:
-                out.append(("/tf", t_ns, encode_frame_transforms(t_ns, self.frame_ids, rows["tf"][i])))
+                out.append(("/tf", t_ns, rows["tf"][i]))
             if okl["state"][i]:
                 r = rows["state"][i]
                 ph = self._phase_json.get(self.phase[i])

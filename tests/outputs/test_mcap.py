@@ -395,6 +395,19 @@ def test_buffered_events_give_the_file_of_events_written_at_once(tmp_path, kind)
     assert paths[0].read_bytes() == paths[1].read_bytes()
 
 
+def test_frame_transforms_of_many_rows_are_those_of_each_row():
+    from flyfish_mj.mcap.batch import encode_frame_transforms, encode_frame_transforms_rows, frame_ids_bytes
+
+    rng = np.random.default_rng(3)
+    ids = [frame_ids_bytes("world", "flyfish"), frame_ids_bytes("flyfish", "wing_left_ray2"), frame_ids_bytes("a" * 90, "b")]
+    ns = [0, 4_000_000, 999_999_999, 1_000_000_000, 12_345_678_901, 10**15]
+    poses = rng.normal(size=(len(ns), len(ids), 7))
+    poses[1, 0] = 0.0
+    poses[2, 1, 3] = -0.0
+    got = encode_frame_transforms_rows(ns, ids, poses)
+    assert got == [encode_frame_transforms(t, ids, poses[i].tolist()) for i, t in enumerate(ns)]
+
+
 def test_log_rate_is_checked(tmp_path):
     with pytest.raises(ConfigError, match="above the control rate"):
         simulate(short_params(), observers=(McapLogger(tmp_path / "x.mcap", rate_hz=5000.0),))
