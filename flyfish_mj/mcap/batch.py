@@ -78,6 +78,39 @@ def encode_frame_transforms(ns: int, ids: list[bytes], poses: list[list[float]])
     return b"".join(out)
 
 
+# _TR_ROT as a numpy record: the translation and rotation of many transforms packed at once
+_TR_DT = np.dtype([("a", "u1", 3), ("x", "<f8"), ("b", "u1"), ("y", "<f8"), ("c", "u1"), ("z", "<f8"),
+                   ("d", "u1", 3), ("qx", "<f8"), ("e", "u1"), ("qy", "<f8"), ("f", "u1"), ("qz", "<f8"),
+                   ("g", "u1"), ("qw", "<f8")])
+assert _TR_DT.itemsize == _TR_ROT.size
+
+
+def encode_frame_transforms_rows(ns: list[int], ids: list[bytes], poses: np.ndarray) -> list[bytes]:
+    """Returns [encode_frame_transforms(ns[i], ids, poses[i]) for each row i] (poses (n, len(ids), 7)),
+    the same bytes, with every translation and rotation packed by one numpy record array."""
+    n, m = poses.shape[:2]
+    if n == 0:
+        return []
+    rec = np.empty((n, m), _TR_DT)
+    rec["a"], rec["b"], rec["c"] = (0x22, 27, 0x09), 0x11, 0x19
+    rec["d"], rec["e"], rec["f"], rec["g"] = (0x2A, 36, 0x09), 0x11, 0x19, 0x21
+    for k, name in enumerate(("x", "y", "z", "qw", "qx", "qy", "qz")):
+        rec[name] = poses[:, :, k]
+    raw, size = rec.tobytes(), _TR_DT.itemsize
+    heads: dict[int, list[bytes]] = {}  # by the Timestamp's length: each frame's field head and ids
+    out = []
+    for i, t_ns in enumerate(ns):
+        sec, nanos = divmod(t_ns, 1_000_000_000)
+        body = (b"\x08" + varint(sec) if sec else b"") + (b"\x10" + varint(nanos) if nanos else b"")
+        ts = b"\x0a" + bytes((len(body),)) + body
+        h = heads.get(len(ts))
+        if h is None:
+            h = heads[len(ts)] = [b"\x0a" + varint(len(ts) + len(fid) + size) for fid in ids]
+        o = i * m * size
+        out.append(b"".join(h[j] + ts + ids[j] + raw[o + j * size:o + (j + 1) * size] for j in range(m)))
+    return out
+
+
 _CONJ = np.array([1.0, -1.0, -1.0, -1.0])  # quaternion conjugate (w, x, y, z)
 # /tf is rounded to 1e-12 (m, and unit quaternions): composing world poses into parent frames
 # leaves last-bit noise on values that are constant (a hinge's offset, a resting wing), which
@@ -114,6 +147,18 @@ def _template(fields) -> str:
             else "%.10g"
         parts.append(f"{json.dumps(name)}:{spec}")
     return "{" + ",".join(parts) + "}"
+
+
+_SEP = "\x1f"  # between rows formatted together: no JSON text here holds it
+
+
+def _format_rows(template: str, rows: np.ndarray) -> list[bytes]:
+    """Returns [(template % tuple(row)).encode() for row in rows], made by one % over all the rows
+    (template: a flat %-format of numbers only, one per column)."""
+    n = len(rows)
+    if n == 0:
+        return []
+    return (_SEP.join([template] * n) % tuple(rows.ravel().tolist())).encode().split(_SEP.encode())
 
 
 class SampleBatch:
@@ -176,6 +221,21 @@ class SampleBatch:
         self.xq = np.zeros((size, len(ids), 4))
         self.xm = np.zeros((size, len(ids), 9))
         self.prop_site = ix.propeller_site
+        # the fan's drawn rays (sim.model.place_rays): ray k of n - 1 on a side is its arm's frame
+        # turned back about the hinge by (1 - k/n) of the arm's angle; computed here for all the
+        # rows at once from the arm's pose and angle, so a log tick needs no place_rays
+        self.rays = []  # (row of the ray, row of its arm, qpos address of the arm's hinge, hinge axis, 1 - k/n)
+        for side in (0, 1):
+            arm = ix.wing_body[side]
+            jnt = int(model.body_jntadr[arm])
+            n_r = len(ix.ray_bodies[side]) + 1
+            for k, b in enumerate(ix.ray_bodies[side], start=1):
+                if b in ids and arm in ids:
+                    self.rays.append((ids.index(b), ids.index(arm), int(model.jnt_qposadr[jnt]),
+                                      model.jnt_axis[jnt].copy(), 1.0 - k / n_r))
+        if any(parents[r] not in (0, ids[0]) or r in [ids.index(p) for p in parents if p in ids]
+               for r, *_ in self.rays):
+            raise ValueError("MCAP /tf: a drawn ray must hang off the world or the root and have no children")
         self.prop = np.zeros((size, 3))  # the propeller's world position (thrust arrows)
 
     def add(self, data: mujoco.MjData, last, ctl, arrow: bool, water: bool = False) -> bool:
@@ -205,6 +265,11 @@ class SampleBatch:
         frames: the moving bodies, then the level frame in the world."""
         n = self.n
         X, Q, M = self.x[:n], self.xq[:n], self.xm[:n].reshape(n, -1, 3, 3)
+        for r, a, qadr, axis, frac in self.rays:  # place_rays, for every row at once
+            half = 0.5 * (-self.q[:n, qadr] * frac)
+            rel = np.concatenate((np.cos(half)[:, None], np.sin(half)[:, None] * axis), axis=1)
+            X[:, r] = X[:, a]
+            Q[:, r] = qmul(Q[:, a], rel)
         out = np.empty((n, len(self.parent_index) + 1, 7))
         for k, p in enumerate(self.parent_index):
             if p < 0:
@@ -217,9 +282,11 @@ class SampleBatch:
 
     def drain(self) -> tuple[list[tuple[str, int, bytes]], bool]:
         """Returns (messages [(topic, log_time ns, data)] in tick order, whether rows with
-        non-finite values were left out) and empties the batch."""
+        non-finite values were left out) and empties the batch; row_start then holds the index
+        in messages of each row's first message."""
         n = self.n
         if n == 0:
+            self.row_start = []
             return [], False
         ix = self.ix
         T, B, C, V = self.t[:n], self.b[:n], self.c[:n], self.v[:n]
@@ -257,14 +324,20 @@ class SampleBatch:
         skipped = not all(v.all() for v in ok.values())
         ns = np.rint(T * 1e9).astype(np.int64).tolist()
         k, ia = self._nstate_pre, self._ia
-        rows = {"state": state.tolist(), "forces": forces.tolist(), "sensors": sensors.tolist(),
-                "qpos": qpos.tolist(), "tf": np.round(P, TF_DECIMALS).tolist()}
+        rows = {"state": state.tolist()}
+        rows["tf"] = encode_frame_transforms_rows(ns, self.frame_ids, np.round(P, TF_DECIMALS))
+        # the flat channels of numbers only, every row formatted by one % (the same text per row)
+        rows["forces"] = _format_rows(self._forces_t, forces)
+        rows["sensors"] = _format_rows(self._sensors_t, sensors)
+        rows["qpos"] = _format_rows(self._qpos_t, qpos)
         okl = {key: v.tolist() for key, v in ok.items()}
         out = []
+        starts = self.row_start = []  # index in out of each row's first message
         for i in range(n):
+            starts.append(len(out))
             t_ns = ns[i]
             if okl["tf"][i]:
-                out.append(("/tf", t_ns, encode_frame_transforms(t_ns, self.frame_ids, rows["tf"][i])))
+                out.append(("/tf", t_ns, rows["tf"][i]))
             if okl["state"][i]:
                 r = rows["state"][i]
                 ph = self._phase_json.get(self.phase[i])
@@ -274,11 +347,11 @@ class SampleBatch:
                        else self._state_pre % tuple(r[:k]))
                 out.append(("/state", t_ns, (pre + ph + self._state_post % tuple(r[k:])).encode()))
             if okl["forces"][i]:
-                out.append(("/forces", t_ns, (self._forces_t % tuple(rows["forces"][i])).encode()))
+                out.append(("/forces", t_ns, rows["forces"][i]))
             if okl["sensors"][i]:
-                out.append(("/sensors", t_ns, (self._sensors_t % tuple(rows["sensors"][i])).encode()))
+                out.append(("/sensors", t_ns, rows["sensors"][i]))
             if okl["qpos"][i]:
-                out.append(("/mujoco/qpos", t_ns, (self._qpos_t % tuple(rows["qpos"][i])).encode()))
+                out.append(("/mujoco/qpos", t_ns, rows["qpos"][i]))
             if self.arrow[i] and okl["tf"][i]:
                 points, vectors = self._arrow_inputs(i, P[i])
                 out.append(("/scene/forces", t_ns, force_arrows(t_ns, points, vectors).SerializeToString()))

@@ -366,6 +366,48 @@ def test_reruns_write_identical_bytes(short_run, tmp_path):
     assert again.read_bytes() == path.read_bytes()
 
 
+def test_bulk_message_writing_gives_the_bytes_of_add_message(short_run, tmp_path, monkeypatch):
+    # the logger packs Message records into the open chunk itself (mcap/chunk_writer.py); the
+    # same run through mcap's own Writer.add_message must give the same file, byte for byte
+    from flyfish_mj.mcap import logger as mcap_logger
+
+    path, params, _, _ = short_run
+    monkeypatch.setattr(mcap_logger.ChunkWriter, "of", classmethod(lambda cls, writer, size: None))
+    plain = tmp_path / "add_message.mcap"
+    simulate(params, observers=(McapLogger(plain, rate_hz=250.0),))
+    assert plain.read_bytes() == path.read_bytes()
+
+
+@pytest.mark.parametrize("kind", ["glide", "mission"])
+def test_buffered_events_give_the_file_of_events_written_at_once(tmp_path, kind):
+    # events are buffered with the log ticks and written with them, each after the ticks logged
+    # before it: the same file as writing the ticks so far and then the event when it happens
+    class AtOnce(McapLogger):
+        def event(self, run, t, name, text):
+            self._flush()
+            super().event(run, t, name, text)
+
+    p = short_params() if kind == "glide" else load_params(None, {"scenario.kind": "mission"})
+    paths = [tmp_path / f"{kind}_{n}.mcap" for n in ("buffered", "at_once")]
+    simulate(p, observers=(McapLogger(paths[0]),))
+    simulate(p, observers=(AtOnce(paths[1]),))
+    assert sum(topic == "/events" for topic, *_ in decode_all(paths[0])) >= 3
+    assert paths[0].read_bytes() == paths[1].read_bytes()
+
+
+def test_frame_transforms_of_many_rows_are_those_of_each_row():
+    from flyfish_mj.mcap.batch import encode_frame_transforms, encode_frame_transforms_rows, frame_ids_bytes
+
+    rng = np.random.default_rng(3)
+    ids = [frame_ids_bytes("world", "flyfish"), frame_ids_bytes("flyfish", "wing_left_ray2"), frame_ids_bytes("a" * 90, "b")]
+    ns = [0, 4_000_000, 999_999_999, 1_000_000_000, 12_345_678_901, 10**15]
+    poses = rng.normal(size=(len(ns), len(ids), 7))
+    poses[1, 0] = 0.0
+    poses[2, 1, 3] = -0.0
+    got = encode_frame_transforms_rows(ns, ids, poses)
+    assert got == [encode_frame_transforms(t, ids, poses[i].tolist()) for i, t in enumerate(ns)]
+
+
 def test_log_rate_is_checked(tmp_path):
     with pytest.raises(ConfigError, match="above the control rate"):
         simulate(short_params(), observers=(McapLogger(tmp_path / "x.mcap", rate_hz=5000.0),))
