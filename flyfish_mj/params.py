@@ -227,6 +227,12 @@ class Sim:
                          "Coriolis loads are explicit in Euler: first-order drift)", choices=("rk4", "euler", "implicitfast"))
     kernel: str = _p("native", "-", "the fluid loads compiled by numba (native) or the plain-Python reference; "
                      "both give the same floats", choices=("native", "python"))
+    backend: str = _p("mujoco", "-", "what integrates the physics steps: MuJoCo on the CPU in float64 (mujoco), or "
+                      "MuJoCo Warp in float32 over all worlds of a batch at once, the fluid kernel generated for "
+                      "Warp as its passive hook (warp: needs the warp extra; metrics within 5e-4 relative of "
+                      "mujoco, the tolerance study in docs/architecture.md)", choices=("mujoco", "warp"))
+    device: str = _p("auto", "-", "the warp backend's Warp device: cuda (an NVIDIA GPU), cpu (Warp's CPU device), "
+                     "auto: cuda where Warp sees one, else cpu", choices=("auto", "cpu", "cuda"))
     control_period: float = _p(0.004, "s", "controllers act every this long (zero-order hold), independent of "
                                "the time step; a whole number of steps", 1e-4, 1.0)
     energy_limit: float = _p(
@@ -382,6 +388,8 @@ def inert(params: Params, scenario: bool = True) -> list[tuple[str, str]]:
         check("waves", ("spreading",), "waves.n_dir is 1 (a long-crested sea): the spreading needs n_dir > 1")
     if w.wind_speed == 0.0:
         check("waves", ("wind_direction", "charnock"), "waves.wind_speed is 0 (no wind over the sea)")
+    if params.sim.backend != "warp":
+        check("sim", ("device",), "sim.backend is not 'warp' (the device is the warp backend's)")
     if scenario:
         kind = registry.info(params.scenario.kind)  # the keys the kind's task reads (sim/tasks)
         for key in registry.SCENARIO_KEYS:

@@ -24,6 +24,22 @@ def add_param_args(p: argparse.ArgumentParser) -> None:
     )
 
 
+# the backend flags (add_backend_args): argparse dest -> parameter key
+BACKEND_FLAGS = {"sim_backend": "sim.backend", "sim_device": "sim.device"}
+
+
+def add_backend_args(p: argparse.ArgumentParser, worlds: str) -> None:
+    """Adds --backend mujoco|warp, --device auto|cpu|cuda (shortcuts for --set sim.backend=...,
+    sim.device=...) and --worlds N (its help: `worlds`)."""
+    g = p.add_argument_group("backend (shortcuts for --set sim.backend=..., sim.device=...)")
+    g.add_argument("--backend", dest="sim_backend", choices=("mujoco", "warp"),
+                   help="mujoco: MuJoCo on the CPU, float64 (the default); warp: MuJoCo Warp, float32, all worlds "
+                        "at once (needs the warp extra: pip install \"flyfish_mj[warp]\")")
+    g.add_argument("--device", dest="sim_device", choices=("auto", "cpu", "cuda"),
+                   help="the warp backend's device (default auto: cuda where Warp sees a GPU, else cpu)")
+    g.add_argument("--worlds", type=int, metavar="N", help=worlds)
+
+
 def add_scenario_args(p: argparse.ArgumentParser) -> None:
     """Adds the scenario shortcut flags (--scenario, --discharge-angle, ...; SCENARIO_FLAGS)."""
     g = p.add_argument_group("scenario (shortcuts for --set scenario.KEY=VALUE; they win over --config, --set wins "
@@ -68,7 +84,7 @@ def params_from_args(args: argparse.Namespace, scenario: bool = True) -> Params:
     sea = getattr(args, "sea_state", None)
     if sea is not None:
         overrides.update(sea_state_overrides(sea))
-    for attr, key in SCENARIO_FLAGS.items():
+    for attr, key in {**SCENARIO_FLAGS, **BACKEND_FLAGS}.items():
         value = getattr(args, attr, None)
         if value is not None:
             overrides[key] = value

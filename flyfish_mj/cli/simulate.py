@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError
-from .args import EXIT_DIVERGED, EXIT_OK, add_param_args, add_scenario_args, params_from_args
+from .args import EXIT_DIVERGED, EXIT_OK, add_backend_args, add_param_args, add_scenario_args, params_from_args
 
 
 LIVE_DEFAULTS = {"host": "127.0.0.1", "port": 8765, "live_rate": 1.0, "live_wait": 30.0, "live_linger": -1.0}
@@ -25,6 +25,8 @@ def register(sub: Any) -> None:
                        description="Run one scenario (glide, float or mission) and print its metrics.")
     add_scenario_args(p)
     add_param_args(p)
+    add_backend_args(p, "run the scenario in N worlds at once, one batch (default 1; every world's result is the "
+                        "same, world 0's is printed and logged)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--mcap", type=Path, metavar="PATH", help="write the run to an MCAP file (Foxglove; default: none)")
     p.add_argument("--log-rate", type=float, metavar="HZ", help=LOG_RATE_HELP)
@@ -73,6 +75,8 @@ def run(args: argparse.Namespace) -> int:
     from ..sim.simulate import simulate
 
     params = params_from_args(args)
+    if args.worlds is not None and args.worlds < 1:
+        raise ConfigError(f"--worlds must be a positive integer, got {args.worlds}")
     observers = []
     given = [f"--{k.replace('_', '-')}" for k, v in LIVE_DEFAULTS.items() if getattr(args, k) is not None]
     if given and not args.live:
@@ -121,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
         live.open(prepare(resolve(params))[0])  # bound before the run: a port problem costs nothing
         observers.append(live)
     try:
-        result = simulate(params, observers=tuple(observers))
+        result = simulate(params, observers=tuple(observers), worlds=args.worlds or 1)
     finally:
         if live is not None:
             live.close()

@@ -583,6 +583,11 @@ class Worlds:
         # MjData instead of the native stepper (MuJoCo Warp in studies/precision.py); the engine then
         # brings the state in sync (mj_forward with mj_step's checks) as after its own steps
         self.integrate: Callable[["Worlds", int, int], None] | None = None
+        backends = {(p.sim.backend, p.sim.device) for p in self.params}
+        if len(backends) != 1:
+            raise ValueError("one backend and device per batch (sim.backend, sim.device)")
+        self.backend, self.device = next(iter(backends))
+        self._use_backend()
         self.task = task_cls(self)
         for i in range(n):
             self.task.configure(self, i)
@@ -598,6 +603,14 @@ class Worlds:
         self._q_dummy_m = (b, z, np.zeros((n, 3)), np.zeros((n, 3)), z, z, z, z, z, z, b, z, b)
         zi = np.zeros(n, np.int64)
         self._q_dummy_x = (z, z, z, z, z, zi, zi, z, z, b, np.zeros(7), np.zeros(10, np.int64))
+
+    def _use_backend(self) -> None:
+        """Sets the external integrator of sim.backend: MuJoCo Warp over all worlds of the batch
+        (sim/warp_engine.BatchStepper) for "warp"; none (the native or Python tick) for "mujoco"."""
+        if self.backend == "warp":
+            from .warp_engine import BatchStepper
+
+            self.integrate = BatchStepper(self.device)
 
     def _configure(self, i: int) -> None:
         """Sets world i's per-world values from its params and design (and a new MjData)."""
@@ -673,6 +686,7 @@ class Worlds:
         self.has_observers = np.zeros(self.n, bool)
         self.progress = None
         self.integrate = None
+        self._use_backend()
         self.fresh[:] = False  # the copy's first tick takes a full mj_step (the same floats)
         self.runs = [None] * self.n
         for dz, data, state in zip(self.designs, self.data, mj):
@@ -1015,17 +1029,28 @@ class Worlds:
     def _external_tick(self, ids: np.ndarray, nstep: np.ndarray) -> None:
         """The tick's steps by self.integrate (an external integrator), then the native tick's
         closing: mj_checkPos, mj_checkVel, mj_forward, mj_checkAcc and the gather. The entry's
-        peaks are not sampled per physics step here (the integrator's steps are its own)."""
+        peaks are sampled once a tick here, after the closing mj_forward (the integrator's steps are
+        its own), unless the integrator reads them after each of its steps (`watches_steps` True:
+        the warp backend, through watch_values). A batched integrator (`batched` True: the warp backend) takes the steps of all
+        worlds ids in one call, integrate.step_batch(worlds, ids, nstep)."""
+        batched = getattr(self.integrate, "batched", False)
+        if batched:
+            for i in ids:
+                self.data[int(i)].ctrl[:] = self.ctrl[int(i)]
+            self.integrate.step_batch(self, ids, nstep)
         for i in ids:
             i = int(i)
             dz, d = self.designs[i], self.data[i]
             m = dz.stepping(int(nstep[i]))
-            d.ctrl[:] = self.ctrl[i]
-            self.integrate(self, i, int(nstep[i]))
+            if not batched:
+                d.ctrl[:] = self.ctrl[i]
+                self.integrate(self, i, int(nstep[i]))
             mujoco.mj_checkPos(m, d)
             mujoco.mj_checkVel(m, d)
             mujoco.mj_forward(m, d)
             mujoco.mj_checkAcc(m, d)
+            if self.watch[i] and not getattr(self.integrate, "watches_steps", False):
+                self._watch_step(i)
             self._gather(i)
             self.fresh[i] = False
 
@@ -1033,13 +1058,18 @@ class Worlds:
         """Follows one physics step of an entry (the native tick's _watch, the same floats): the
         largest entry force, water load (N) and CG acceleration (m/s^2) so far, and when each was reached."""
         d = self.data[i]
-        v = d.userdata[L.U_O:L.U_O + L.N_OUT].tolist()
+        r = self.ix.root_dof
+        self.watch_values(i, d.userdata[L.U_O:L.U_O + L.N_OUT].tolist(), d.qacc[r:r + 3].tolist(), d.time)
+
+    def watch_values(self, i: int, v: list, acc: list, t: float) -> None:
+        """_watch_step's update of world i's entry peaks from one step's breakdown v (N_OUT
+        values), the root's linear acceleration acc (m/s^2) and its time t (s)."""
         pk = self.peaks
         j = _SLAM
         sx, sy, sz = v[j], v[j + 1], v[j + 2]
         s = math.sqrt(sx * sx + sy * sy + sz * sz)
         if s > pk[i, 0]:
-            pk[i, 0], pk[i, 3] = s, d.time
+            pk[i, 0], pk[i, 3] = s, t
         wx = wy = wz = 0.0
         for j in _WATER_VECTORS:
             wx += v[j]
@@ -1047,12 +1077,11 @@ class Worlds:
             wz += v[j + 2]
         w = math.sqrt(wx * wx + wy * wy + wz * wz)
         if w > pk[i, 1]:
-            pk[i, 1], pk[i, 4] = w, d.time
-        r = self.ix.root_dof
-        ax, ay, az = d.qacc[r:r + 3].tolist()
+            pk[i, 1], pk[i, 4] = w, t
+        ax, ay, az = acc
         a = math.sqrt(ax * ax + ay * ay + az * az)
         if a > pk[i, 2]:
-            pk[i, 2], pk[i, 5] = a, d.time
+            pk[i, 2], pk[i, 5] = a, t
 
     def _reset_by_mujoco(self, i: int) -> None:
         """Ends world i, which MuJoCo reset within this tick (a NaN or runaway position, velocity

@@ -36,13 +36,16 @@ def simulate(
     observers: tuple[Observer, ...] = (),
     progress: Any = None,
     raise_on_divergence: bool = False,
+    worlds: int = 1,
 ) -> Result:
     """Returns the Result of running params' scenario (MuJoCo + the fluid loads).
 
     observers see every control tick; progress, if given, is called with the simulated time. A
-    diverging run returns status 'diverged' (or raises DivergenceError).
+    diverging run returns status 'diverged' (or raises DivergenceError). worlds: run it in that
+    many worlds of one batch (the same run each: world 0's Result is returned, the observers see
+    world 0) — on sim.backend = warp, one MuJoCo Warp batch of that size.
     """
-    w = Worlds([params], observers=[tuple(observers)])
+    w = Worlds([params] * worlds, observers=[tuple(observers)] + [()] * (worlds - 1))
     w.progress = progress
     result = run_to_end(w)[0]
     if not observers:  # no one else holds this run's MjData: the next run of its design reuses it

@@ -185,24 +185,28 @@ class WarpWorlds:
         """Runs mujoco_warp.forward in every world (kinematics, loads, sensors of this state)."""
         self._run("forward", self.mjw.forward)
 
-    def tick(self, period: float, steps, forward: bool = True) -> None:
-        """Advances every world one control period (s) in `steps` equal steps each (an int for
-        all, or one per world): each world takes its own steps of period / steps, the batch the
-        largest count (a world that is done waits with dt = 0); then (forward) mujoco_warp.forward,
-        so the state's loads and kinematics are current. The simulated time is kept in float64
-        here and written before each step (a float32 sum of steps would drift by ~1e-4 s over a
-        mission)."""
+    def tick(self, period, steps, forward: bool = True, after_step=None) -> None:
+        """Advances every world one control period (s; one for all or one per world) in `steps`
+        equal steps each (an int for all, or one per world; 0: the world stays where it is): each
+        world takes its own steps of period / steps, the batch the largest count (a world that is
+        done waits with dt = 0); then (forward) mujoco_warp.forward, so the state's loads and
+        kinematics are current. The simulated time is kept in float64 here and written before each
+        step (a float32 sum of steps would drift by ~1e-4 s over a mission). after_step(), if given,
+        is called after each step (the engine's entry peaks)."""
         steps = np.broadcast_to(np.asarray(steps, dtype=np.int64), (self.nworld,))
-        if np.any(steps < 1):
-            raise ValueError("every world takes at least one step a tick")
+        if np.any(steps < 0):
+            raise ValueError("a world takes a whole number of steps a tick (>= 0)")
+        period = np.broadcast_to(np.asarray(period, dtype=np.float64), (self.nworld,))
         top = int(steps.max())
-        dt = period / steps
+        dt = period / np.maximum(steps, 1)
         for k in range(top):
             h = np.where(k < steps, dt, 0.0)
             self.set_timestep(h)
             self.d.time.assign(self.time.astype(np.float32))
             self.step(1)
             self.time = self.time + h
+            if after_step is not None:
+                after_step()
         self.d.time.assign(self.time.astype(np.float32))
         if forward:
             self.forward()
@@ -242,3 +246,105 @@ class WarpWorlds:
         s = self.state()
         return np.isfinite(s["qpos"]).all(axis=1) & np.isfinite(s["qvel"]).all(axis=1)
 
+
+
+# the model fields that may differ between the worlds of one warp batch: the fluid constants (one
+# row per world in WarpWorlds) and the time step (per world)
+_PER_WORLD_FIELDS = {"numeric_data", "opt"}
+
+
+def same_model(a: mujoco.MjModel, b: mujoco.MjModel) -> bool:
+    """Returns True where a and b are the same model for MuJoCo Warp but their fluid constants and
+    time step (every array field of MjModel equal)."""
+    if a is b:
+        return True
+    for name in dir(a):
+        if name.startswith("_") or name in _PER_WORLD_FIELDS:
+            continue
+        x = getattr(a, name, None)
+        if isinstance(x, np.ndarray):
+            y = getattr(b, name)
+            if x.shape != y.shape or not np.array_equal(x, y):
+                return False
+    return True
+
+
+class BatchStepper:
+    """The warp backend: the physics steps of a batch engine's tick (sim/engine.Worlds, its
+    `integrate`) for all its selected worlds in one MuJoCo Warp batch (WarpWorlds of the batch's
+    size). Each tick, the worlds' states (qpos, qvel, act, time: float64 values that hold float32
+    numbers, so the round trip is exact) and controls go to the device, every selected world takes
+    its own step count at its own time step (2 ms near the water, 4 ms in air, 0.5 ms through an
+    entry: per-world timesteps, the largest count for the batch, dt = 0 for a world done early or
+    not selected), and the selected worlds' states come back into their MjData; the rest of the
+    tick (mj_forward on the CPU, the task's metrics, events and checks) is the CPU engine's.
+
+    The worlds of a batch share one MuJoCo model (same_model: the design may differ in its fluid
+    constants only — wind, waves, hydrodynamic coefficients — and the time step); a batch of
+    different bodies is refused with a ConfigError."""
+
+    batched = True
+    watches_steps = True  # the entry's peaks read after every step (Worlds.watch_values), as the CPU engine does
+
+    def __init__(self, device: str | None = None, precision: str = "float32"):
+        self.device = check_device(None if device in (None, "auto") else device)
+        self.precision = precision
+        self.worlds: WarpWorlds | None = None
+        self._C: list = []
+        self.launches = 0  # WarpWorlds.tick calls (one per engine tick)
+
+    def _build(self, w) -> None:
+        m0 = w.designs[0].model
+        for i, dz in enumerate(w.designs):
+            if not same_model(m0, dz.model):
+                raise ConfigError(f"the warp backend runs the worlds of a batch on one model: world {i}'s design "
+                                  "differs from world 0's in more than its fluid constants (run it in a batch of "
+                                  "its own, or on sim.backend = mujoco)")
+        self._C = list(w.C)
+        if self.worlds is None or self.worlds.nworld != w.n:
+            self.worlds = WarpWorlds(m0, w.n, data=w.data[0], constants=np.stack(self._C), device=self.device,
+                                     precision=self.precision)
+        else:
+            self.worlds.C.assign(np.stack(self._C).astype(np.float32 if self.precision == "float32" else np.float64))
+
+    def __call__(self, w, i: int, n: int) -> None:
+        """The per-world form (Worlds.integrate's signature): world i's n steps in the batch."""
+        steps = np.zeros(w.n, np.int64)
+        steps[i] = n
+        self.step_batch(w, np.array([i]), steps)
+
+    def step_batch(self, w, ids: np.ndarray, nstep: np.ndarray) -> None:
+        """Takes the tick's steps of worlds ids (nstep[i] each) in one MuJoCo Warp batch."""
+        if self.worlds is None or len(self._C) != w.n or any(a is not b for a, b in zip(self._C, w.C)):
+            self._build(w)
+        ww = self.worlds
+        data = w.data
+        steps = np.zeros(w.n, np.int64)
+        steps[ids] = nstep[ids]
+        qpos = np.stack([d.qpos for d in data])
+        qvel = np.stack([d.qvel for d in data])
+        act = np.stack([d.act for d in data]) if w.designs[0].model.na else None
+        ww.set_state(qpos=qpos, qvel=qvel, act=act, time=np.array([d.time for d in data]))
+        ww.set_ctrl(w.ctrl)
+        watched = np.flatnonzero(w.watch & (steps > 0))
+        after = None
+        if watched.size:  # an entry: the peaks after each step, from the last evaluation's breakdown and qacc
+            r = w.ix.root_dof
+
+            def after() -> None:
+                O = ww.O.numpy()[watched].astype(np.float64)
+                acc = ww.d.qacc.numpy()[watched, r:r + 3].astype(np.float64)
+                for j, i in enumerate(watched):
+                    if ww._dt[i] > 0.0:
+                        w.watch_values(int(i), O[j].tolist(), acc[j].tolist(), float(ww.time[i]))
+
+        ww.tick(w.period, steps, forward=False, after_step=after)
+        self.launches += 1
+        s = ww.state()
+        for i in ids:
+            d = data[int(i)]
+            d.qpos[:] = s["qpos"][i]
+            d.qvel[:] = s["qvel"][i]
+            if d.act.size:
+                d.act[:] = s["act"][i]
+            d.time = float(s["time"][i])

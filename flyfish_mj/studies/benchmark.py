@@ -543,3 +543,51 @@ def _replay_steps(starts, designs, steps, threads: int, rounds: int) -> tuple[fl
                 if not hooked and saved is not None:
                     native.restore()
     return best[False], best[True]
+
+
+def warp_bench(params: Params, worlds: int = 16, progress: bool = True) -> dict[str, Any]:
+    """The warp backend's throughput: params' scenario (the default: the 35 deg glide) in `worlds`
+    worlds of one batch, run to its end on MuJoCo Warp (sim.backend = warp, params' sim.device) and,
+    in the same process for the ratio, on the CPU engine (sim.backend = mujoco). A short warm-up
+    run first loads Warp's cached kernels (or compiles them, once per machine), so the timed run
+    holds the batch's setup (model to the device, the step graphs' capture) but no compile.
+    Returns worlds, glides/s, physics steps/s (all worlds' steps), the device and its name."""
+    from ..sim import engine, warp_engine
+
+    if not isinstance(worlds, int) or worlds < 1:
+        from ..errors import ConfigError
+
+        raise ConfigError(f"--worlds must be a positive integer, got {worlds!r}")
+    p = params if params.sim.backend == "warp" else params.replace(**{"sim.backend": "warp"})
+    device = warp_engine.check_device(None if p.sim.device == "auto" else p.sim.device)
+    p = p.replace(**{"sim.device": device})
+    cpu = p.replace(**{"sim.backend": "mujoco", "sim.device": "auto"})
+
+    def run(q: Params, n: int) -> tuple[float, int, list]:
+        w = engine.Worlds([q] * n)
+        t0 = time.perf_counter()
+        res = engine.run_to_end(w)
+        return time.perf_counter() - t0, int(w.steps.sum()), res
+
+    if progress:
+        print(f"warp backend on {device}: warm-up (Warp loads or compiles its kernels)", file=sys.stderr, flush=True)
+    run(p.replace(**{"scenario.duration": 0.05}), 1)
+    wall, steps, res = run(p, worlds)
+    if progress:
+        print(f"warp: {worlds} worlds in {wall:.2f} s; the CPU engine next", file=sys.stderr, flush=True)
+    wall_cpu, steps_cpu, res_cpu = run(cpu, worlds)
+    ok = sum(r.status == "ok" for r in res)
+    return {
+        "backend": "warp", "scenario": p.scenario.kind, "worlds": worlds, "device": device,
+        "device_name": warp_engine.device_name(device),
+        "runs_ok": ok,
+        "wall_s": round(wall, 3),
+        "glides_per_s": round(worlds / wall, 3),
+        "steps_per_s": round(steps / wall, 1),
+        "physics_steps": steps,
+        "cpu_engine_wall_s": round(wall_cpu, 3),
+        "cpu_engine_glides_per_s": round(worlds / wall_cpu, 3),
+        "cpu_engine_steps_per_s": round(steps_cpu / wall_cpu, 1),
+        "warp_over_cpu_engine": round(wall_cpu / wall, 4),
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores",
+    }
