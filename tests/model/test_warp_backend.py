@@ -22,8 +22,8 @@ needs_warp = pytest.mark.skipif(not warp_kernel.available(), reason="the warp ex
 
 
 def _cli(*argv: str, block_warp: bool = False, timeout: float = 600) -> subprocess.CompletedProcess:
-    pre = "import sys; sys.modules['warp'] = None; sys.modules['mujoco_warp'] = None\n" if block_warp else ""
-    script = pre + "from flyfish_mj.cli import main\nraise SystemExit(main(sys.argv[1:]))\n"
+    pre = "sys.modules['warp'] = None; sys.modules['mujoco_warp'] = None\n" if block_warp else ""
+    script = "import sys\n" + pre + "from flyfish_mj.cli import main\nraise SystemExit(main(sys.argv[1:]))\n"
     return subprocess.run([sys.executable, "-c", script, *argv], capture_output=True, text=True, timeout=timeout)
 
 
@@ -48,13 +48,17 @@ def test_the_backend_parameters_are_checked():
 
 
 WARP = {"sim.backend": "warp", "sim.device": "cpu"}
-# every task (sim/tasks) with a world or two each: (kind's cases as parameter overrides)
+# every task (sim/tasks), a batch of a world or two each (parameter overrides; a batch is one model:
+# still water and a sea, whose constants and surface geom differ, are batches of their own)
 TASKS = {
     "glide": [{}, {"scenario.discharge_angle": 20.0, "scenario.fold_at_apex": True}],
     "escape": [{"scenario.kind": "escape"}],
     "float": [{"scenario.kind": "float", "scenario.duration": 1.0},
-              {"scenario.kind": "float", "scenario.duration": 1.0, "waves.kind": "regular", "waves.height": 0.2,
-               "waves.period": 2.0}],
+              {"scenario.kind": "float", "scenario.duration": 1.0, "hydro.crossflow_cd": 1.6}],
+    "float in waves": [{"scenario.kind": "float", "scenario.duration": 1.0, "waves.kind": "regular",
+                        "waves.height": 0.2, "waves.period": 2.0}],
+    "glide in a douglas2 sea": [{"scenario.discharge_angle": 45.0, "waves.kind": "spectrum", "waves.height": 0.3,
+                                 "waves.period": 2.74}],
     "mission": [{"scenario.kind": "mission", "scenario.hops": 1}],
 }
 
