@@ -1031,8 +1031,9 @@ class Worlds:
         closing: mj_checkPos, mj_checkVel, mj_forward, mj_checkAcc and the gather. The entry's
         peaks are sampled once a tick here, after the closing mj_forward (the integrator's steps are
         its own), unless the integrator reads them after each of its steps (`watches_steps` True:
-        the warp backend, through watch_values). A batched integrator (`batched` True: the warp backend) takes the steps of all
-        worlds ids in one call, integrate.step_batch(worlds, ids, nstep)."""
+        the warp backend, through watch_values). A batched integrator (`batched` True: the warp
+        backend) takes the steps of all worlds ids in one call, integrate.step_batch(worlds, ids,
+        nstep)."""
         batched = getattr(self.integrate, "batched", False)
         if batched:
             for i in ids:
