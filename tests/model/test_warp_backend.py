@@ -129,3 +129,13 @@ def test_bench_backend_warp_reports_worlds_rates_and_the_device():
     assert res["runs_ok"] == 2
     assert res["glides_per_s"] > 0 and res["steps_per_s"] > 0
     assert np.isclose(res["steps_per_s"], res["physics_steps"] / res["wall_s"], rtol=0.01)
+
+
+@needs_warp
+def test_simulate_worlds_runs_one_batch_of_the_same_run():
+    one = _cli("simulate", "--backend", "warp", "--device", "cpu", "--duration", "0.4", "--json")
+    three = _cli("simulate", "--backend", "warp", "--device", "cpu", "--worlds", "3", "--duration", "0.4", "--json")
+    assert one.returncode == three.returncode == 0, three.stderr
+    a, b = json.loads(one.stdout), json.loads(three.stdout)
+    a.pop("wall_time_s"), b.pop("wall_time_s")
+    assert a == b
