@@ -41,7 +41,7 @@ from .callback import _require
 DEVICES = ("cpu", "cuda")
 # relative tolerance of a metric of the warp backend against the CPU engine: the tolerance study
 # (flyfish_mj/studies/precision.py, docs/architecture.md) finds MuJoCo Warp's float32 integration
-# moving every scenario metric by at most 5.3e-5 relative (distances 6e-6); ten times that
+# moving every scenario metric by at most 6.2e-5 relative (distances 6e-6); eight times that
 METRIC_TOLERANCE = 5e-4
 
 

@@ -180,7 +180,7 @@ def test_worlds_are_independent_and_a_zero_step_leaves_one_as_it_is():
 ])
 def test_whole_scenarios_on_mujoco_warp_are_the_cpu_engines_within_the_studied_tolerance(name, over):
     # the tolerance study (docs/architecture.md): MuJoCo Warp's float32 integration moves the
-    # metrics by at most 5e-5 relative; the backend's tolerance is 5e-4
+    # metrics by at most 6.2e-5 relative; the backend's tolerance is 5e-4
     from flyfish_mj.sim.warp_engine import METRIC_TOLERANCE
     from flyfish_mj.studies.precision import WarpStepped, run_scenario
 
