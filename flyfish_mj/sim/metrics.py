@@ -28,38 +28,15 @@ from ..params import Params
 from ..physics import breakdown as bd
 from .controllers import Controller, pitch_of
 from .model import lowest_point_z, robot_mass
+from .tasks.flight import FLIGHT_PHASES  # (the flight phases and interpolation: one copy, the tasks')
+from .tasks.flight import hermite as _hermite
+from .tasks.flight import hermite_root as _hermite_root
+from .tasks.flight import lerp as _lerp
 
 METRIC_KEYS = (
     "glide_distance_m", "apex_height_m", "flight_time_s", "touchdown_distance_m",
     "post_apex_distance_m", "max_aoa_deg", "exit_speed_mps",
 )
-FLIGHT_PHASES = ("glide", "descent", "folded", "landing")
-
-
-def _lerp(a, b, f):
-    return a + f * (b - a)
-
-
-def _hermite(p0, v0, p1, v1, h, f):
-    """Returns the cubic Hermite value at fraction f of an interval of length h between positions
-    p0, p1 with rates v0, v1 (exact for motion at constant acceleration)."""
-    f2, f3 = f * f, f * f * f
-    return ((2 * f3 - 3 * f2 + 1) * p0 + (f3 - 2 * f2 + f) * h * v0 + (-2 * f3 + 3 * f2) * p1
-            + (f3 - f2) * h * v1)
-
-
-def _hermite_root(p0, v0, p1, v1, h, level):
-    """Returns the fraction f in [0, 1] where the Hermite cubic crosses level (from a linear start,
-    three Newton steps: the crossing is simple and the cubic nearly linear over one tick)."""
-    f = (p0 - level) / (p0 - p1)
-    for _ in range(3):
-        f2 = f * f
-        val = _hermite(p0, v0, p1, v1, h, f) - level
-        der = (6 * f2 - 6 * f) * p0 + (3 * f2 - 4 * f + 1) * h * v0 + (-6 * f2 + 6 * f) * p1 + (3 * f2 - 2 * f) * h * v1
-        if der == 0.0:
-            break
-        f = min(1.0, max(0.0, f - val / der))
-    return f
 
 
 class Tick(NamedTuple):
