@@ -142,10 +142,11 @@ EXIT_WAIT_PERIODS = 1.25  # the longest wait, in the sea's (peak) periods
 EXIT_SEARCH_STEP = 0.01  # s
 
 
-def plan_exit(ctl: Controller, t: float, x: float, y: float, z: float, speed: float) -> tuple[float, float, float]:
+def plan_exit(C, params, t: float, x: float, y: float, z: float, speed: float) -> tuple[float, float, float]:
     """Returns (delay s, predicted exit x m, predicted surface there m): the climb start after which
-    the exit is predicted on the highest surface ahead (the incident wave field, ctl.sea)."""
-    C, sc = ctl.sea, ctl.params.scenario
+    the exit is predicted on the highest surface ahead (the incident wave field C of the run's
+    params; the per-run controller and the mission task both call it)."""
+    sc = params.scenario
     off, n = int(C[L.C_WAVE_OFF]), int(C[L.C_WAVE_N])
     th = math.radians(max(sc.discharge_angle, 5.0))
     v = max(speed, 1.0)
@@ -153,7 +154,7 @@ def plan_exit(ctl: Controller, t: float, x: float, y: float, z: float, speed: fl
     t_rise = CLIMB_PITCH_TIME + rise / (v * math.sin(th))
     dx = v * CLIMB_PITCH_TIME + v * math.cos(th) * (t_rise - CLIMB_PITCH_TIME)
     best = (-math.inf, 0.0, 0.0)
-    steps = int(EXIT_WAIT_PERIODS * ctl.params.waves.period / EXIT_SEARCH_STEP)
+    steps = int(EXIT_WAIT_PERIODS * params.waves.period / EXIT_SEARCH_STEP)
     for i in range(steps + 1):
         tau = i * EXIT_SEARCH_STEP
         xe = x + v * tau + dx
@@ -168,7 +169,7 @@ def _wait_or_climb(ctl: Controller, t: float, data: mujoco.MjData, speed: float,
     ix = ctl.ix
     if ctl.params.scenario.exit_on_crest and ctl.sea is not None:
         x, y, z = (float(v) for v in data.xpos[ix.root_body])
-        tau, xe, eta = plan_exit(ctl, t, x, y, z, speed)
+        tau, xe, eta = plan_exit(ctl.sea, ctl.params, t, x, y, z, speed)
         ctl.climb_at, ctl.hold_z = t + tau, max(z, -ctl.params.scenario.start_depth)
         ctl.set_phase(t, "wait", f"timing the exit to a crest: climbing in {tau:.2f} s, exit predicted at "
                       f"x = {xe:.2f} m on a surface of {eta:+.3f} m")

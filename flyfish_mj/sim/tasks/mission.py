@@ -22,10 +22,8 @@ import numpy as np
 from ...physics import layout as L
 from ...physics import waves as wv
 from ..engine import libm
-from ..controllers import CLIMB_PITCH_TIME, EXIT_SEARCH_STEP, EXIT_WAIT_PERIODS, PELVIC_LIMIT, PITCH_KD, PITCH_KP, \
-    PITCH_SCHEDULE_MAX, PITCH_V_REF, SETTLED_ACCEL
+from ..controllers import PELVIC_LIMIT, PITCH_KD, PITCH_KP, PITCH_SCHEDULE_MAX, PITCH_V_REF, SETTLED_ACCEL, plan_exit
 from ..start import neutral_ballast_ml
-from ...physics import geometry as geo
 from . import ENTRY_PEAK_KEYS, METRIC_KEYS, Task, register
 from .flight import FLIGHT_PHASES, FlightMetrics, LaterHops
 
@@ -44,27 +42,6 @@ def pitch_commands(target: np.ndarray, theta: np.ndarray, nose_up: np.ndarray, s
     sched = np.minimum(PITCH_SCHEDULE_MAX, libm(_square, q))  # (libm's pow, as x ** 2: engine.libm)
     u = sched * (PITCH_KP * (target - theta) - PITCH_KD * nose_up)
     return np.maximum(-PELVIC_LIMIT, np.minimum(PELVIC_LIMIT, u))
-
-
-def plan_exit(C, params, t: float, x: float, y: float, z: float, speed: float) -> tuple[float, float, float]:
-    """Returns (delay s, predicted exit x m, predicted surface there m): the climb start after which
-    the exit is predicted on the highest surface ahead (controllers.plan_exit for one world)."""
-    sc = params.scenario
-    off, n = int(C[L.C_WAVE_OFF]), int(C[L.C_WAVE_N])
-    th = math.radians(max(sc.discharge_angle, 5.0))
-    v = max(speed, 1.0)
-    rise = max(0.0, -z + 0.5 * geo.HULL_LENGTH * math.sin(th))
-    t_rise = CLIMB_PITCH_TIME + rise / (v * math.sin(th))
-    dx = v * CLIMB_PITCH_TIME + v * math.cos(th) * (t_rise - CLIMB_PITCH_TIME)
-    best = (-math.inf, 0.0, 0.0)
-    steps = int(EXIT_WAIT_PERIODS * params.waves.period / EXIT_SEARCH_STEP)
-    for i in range(steps + 1):
-        tau = i * EXIT_SEARCH_STEP
-        xe = x + v * tau + dx
-        eta = wv.elevation(C, off, n, xe, y, t + tau + t_rise)
-        if eta > best[0]:
-            best = (eta, tau, xe)
-    return best[1], best[2], best[0]
 
 
 def mission_start(model: mujoco.MjModel, data: mujoco.MjData, ix, start_depth: float) -> None:
